@@ -1,0 +1,186 @@
+"""The physics of one collision and of one pair's free flight, as plain scalar Python.
+
+This module is the single source of the floating-point operations that decide a run: the
+collision rule, Eqs. (1)-(4), and the contact time of two particles in free flight.  The
+reference engine calls these functions as Python; the fast engine compiles these very functions
+with numba (``numba.njit(reference.physics.collide_2d)``), so both engines perform the same
+operations in the same order and produce the same event sequence bit for bit.  Everything here
+is therefore written in the subset of Python that numba compiles: floats, tuples, ``math``.
+
+Conventions (units: m = 1, 2a = 1, so a = 1/2 and the contact distance is 1):
+``n = (nx, ny[, nz])`` is the unit vector from particle 2 to particle 1 at contact
+(the paper's r-hat from nu to mu, with particle 1 = mu and 2 = nu).  Spins are scalars in 2D
+(the z component) and 3-vectors in 3D.
+"""
+
+from __future__ import annotations
+
+import math
+
+INF = math.inf
+
+
+# ------------------------------------------------------------------------ collision rule --
+def collision_coefficients(r, beta, q, a):
+    """(c_n, eta, c_w) of Eqs. (1)-(4): c_n = (1 + r)/2, eta = q(1 + beta)/(2q + 2),
+    c_w = (1 + beta)/(a (2q + 2))."""
+    return 0.5 * (1.0 + r), q * (1.0 + beta) / (2.0 * q + 2.0), (1.0 + beta) / (a * (2.0 * q + 2.0))
+
+
+def collide_smooth_2d(nx, ny, v1x, v1y, v2x, v2y, cn):
+    """Eqs. (1)-(2) with beta = -1 (eta = 0): only the normal relative velocity changes."""
+    gn = (v1x - v2x) * nx + (v1y - v2y) * ny
+    dx = cn * gn * nx
+    dy = cn * gn * ny
+    return v1x - dx, v1y - dy, v2x + dx, v2y + dy
+
+
+def collide_2d(nx, ny, v1x, v1y, v2x, v2y, w1, w2, cn, eta, cw, a):
+    """Eqs. (1)-(4) in 2D.  v_n = [(v1 - v2).n] n, v_t = v1 - v2 - v_n,
+    v_r = -a (w1 + w2) z x n; the contact-point tangential velocity is g_t = v_t + v_r."""
+    gx = v1x - v2x
+    gy = v1y - v2y
+    gn = gx * nx + gy * ny
+    W = a * (w1 + w2)
+    # v_r = -a W z x n = -a W (-ny, nx) = (a W ny, -a W nx)
+    gtx = gx - gn * nx + W * ny
+    gty = gy - gn * ny - W * nx
+    dx = cn * gn * nx + eta * gtx          # Eq. (1): v1' = v1 - (1+r)/2 v_n - eta (v_t + v_r)
+    dy = cn * gn * ny + eta * gty
+    dw = cw * (nx * gty - ny * gtx)        # Eqs. (3), (4): w' = w + c_w [n x (v_t + v_r)]
+    return v1x - dx, v1y - dy, v2x + dx, v2y + dy, w1 + dw, w2 + dw
+
+
+def collide_smooth_3d(nx, ny, nz, v1x, v1y, v1z, v2x, v2y, v2z, cn):
+    """Eqs. (1)-(2) with beta = -1 in 3D."""
+    gn = (v1x - v2x) * nx + (v1y - v2y) * ny + (v1z - v2z) * nz
+    dx = cn * gn * nx
+    dy = cn * gn * ny
+    dz = cn * gn * nz
+    return v1x - dx, v1y - dy, v1z - dz, v2x + dx, v2y + dy, v2z + dz
+
+
+def collide_3d(nx, ny, nz, v1x, v1y, v1z, v2x, v2y, v2z,
+               w1x, w1y, w1z, w2x, w2y, w2z, cn, eta, cw, a):
+    """Eqs. (1)-(4) in 3D, v_r = -a (w1 + w2) x n."""
+    gx = v1x - v2x
+    gy = v1y - v2y
+    gz = v1z - v2z
+    gn = gx * nx + gy * ny + gz * nz
+    Wx = a * (w1x + w2x)
+    Wy = a * (w1y + w2y)
+    Wz = a * (w1z + w2z)
+    # g_t = g - gn n - W x n
+    gtx = gx - gn * nx - (Wy * nz - Wz * ny)
+    gty = gy - gn * ny - (Wz * nx - Wx * nz)
+    gtz = gz - gn * nz - (Wx * ny - Wy * nx)
+    dx = cn * gn * nx + eta * gtx
+    dy = cn * gn * ny + eta * gty
+    dz = cn * gn * nz + eta * gtz
+    dwx = cw * (ny * gtz - nz * gty)
+    dwy = cw * (nz * gtx - nx * gtz)
+    dwz = cw * (nx * gty - ny * gtx)
+    return (v1x - dx, v1y - dy, v1z - dz, v2x + dx, v2y + dy, v2z + dz,
+            w1x + dwx, w1y + dwy, w1z + dwz, w2x + dwx, w2y + dwy, w2z + dwz)
+
+
+def collision_energy_change(gn2, gt2, r, beta, q):
+    """The exact change of total kinetic energy in one collision (m = 1, reduced mass 1/2):
+
+        dE = -(1/4)(1 - r^2) g_n^2 - q (1 - beta^2) / (4 (1 + q)) |g_t|^2,
+
+    with g_n, g_t the normal and contact-point tangential relative velocities before the
+    collision.  Derivation: the normal impulse changes g_n -> -r g_n at reduced mass 1/2; the
+    tangential impulse J changes g_t by 2 J (1 + q)/q, so its effective mass is q/(2(1 + q))."""
+    return -0.25 * (1.0 - r * r) * gn2 - q * (1.0 - beta * beta) / (4.0 * (1.0 + q)) * gt2
+
+
+# ------------------------------------------------------------------------- contact times --
+def contact_time_2d(xi, yi, vxi, vyi, ti, xj, yj, vxj, vyj, tj, sx, sy, skip_contact):
+    """Absolute time at which particles i and j (image shifted by (sx, sy)) touch, or inf.
+
+    Canonical: both particles are taken to t_ref = max(ti, tj) from their own clocks (the
+    delayed update of App. B), so the result depends only on the two particles' stored states
+    and not on when it is asked.  The smaller root of |dr + dv t|^2 = 1 is computed as
+    c / (-b + sqrt(b^2 - dv^2 c)), which has no cancellation.  A pair that is overlapping by
+    round-off and approaching collides at t_ref.  ``skip_contact``: the pair's last collisions
+    were with each other, so the image at which they touch (c < 1/2; any other image is more
+    than a box length away) is receding in exact arithmetic and is not predicted again."""
+    tr = ti if ti > tj else tj
+    dx = (xi + vxi * (tr - ti)) - (xj + vxj * (tr - tj)) + sx
+    dy = (yi + vyi * (tr - ti)) - (yj + vyj * (tr - tj)) + sy
+    dvx = vxi - vxj
+    dvy = vyi - vyj
+    b = dx * dvx + dy * dvy
+    if b >= 0.0:
+        return INF
+    c = dx * dx + dy * dy - 1.0
+    if skip_contact and c < 0.5:
+        return INF
+    dv2 = dvx * dvx + dvy * dvy
+    disc = b * b - dv2 * c
+    if disc <= 0.0:
+        return INF
+    if c <= 0.0:
+        return tr
+    return tr + c / (math.sqrt(disc) - b)
+
+
+def contact_time_3d(xi, yi, zi, vxi, vyi, vzi, ti, xj, yj, zj, vxj, vyj, vzj, tj,
+                    sx, sy, sz, skip_contact):
+    """As :func:`contact_time_2d`, in 3D."""
+    tr = ti if ti > tj else tj
+    dx = (xi + vxi * (tr - ti)) - (xj + vxj * (tr - tj)) + sx
+    dy = (yi + vyi * (tr - ti)) - (yj + vyj * (tr - tj)) + sy
+    dz = (zi + vzi * (tr - ti)) - (zj + vzj * (tr - tj)) + sz
+    dvx = vxi - vxj
+    dvy = vyi - vyj
+    dvz = vzi - vzj
+    b = dx * dvx + dy * dvy + dz * dvz
+    if b >= 0.0:
+        return INF
+    c = dx * dx + dy * dy + dz * dz - 1.0
+    if skip_contact and c < 0.5:
+        return INF
+    dv2 = dvx * dvx + dvy * dvy + dvz * dvz
+    disc = b * b - dv2 * c
+    if disc <= 0.0:
+        return INF
+    if c <= 0.0:
+        return tr
+    return tr + c / (math.sqrt(disc) - b)
+
+
+def advance(x, v, dt, L):
+    """One coordinate of the delayed update, x + v dt, folded into [0, L)."""
+    y = x + v * dt
+    if y >= L:
+        y -= L * math.floor(y / L)
+        if y >= L:
+            y = 0.0
+    elif y < 0.0:
+        y -= L * math.floor(y / L)
+        if y >= L:
+            y = 0.0
+    return y
+
+
+# ------------------------------------------------------------------------------ sums --
+def sum_squares(a):
+    """sum of a.ravel()**2 as a plain left-to-right loop, so both engines add in one order."""
+    flat = a.ravel()
+    s = 0.0
+    for k in range(flat.shape[0]):
+        s += flat[k] * flat[k]
+    return s
+
+
+def sum_fourth_of_norms(v):
+    """sum over particles of |v_i|^4 (left to right)."""
+    s = 0.0
+    for i in range(v.shape[0]):
+        w = 0.0
+        for d in range(v.shape[1]):
+            w += v[i, d] * v[i, d]
+        s += w * w
+    return s

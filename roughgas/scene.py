@@ -1,0 +1,287 @@
+"""A scene: one frozen dataclass that fully specifies one run, loaded from TOML.
+
+Every invalid field is refused with a :class:`SceneError` that names the field, the value and
+what is allowed.  A scene also derives its *effects* (:meth:`Scene.effects`): the pieces of
+physics and the observables the engines must compile and run, and nothing else.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = ["Scene", "SceneError", "Effects", "load_scene", "scene_from_dict", "OBSERVABLES",
+           "parse_override", "max_volume_fraction"]
+
+#: Observables beyond the always-present t, tau, T, R, collisions_per_particle.
+OBSERVABLES = {
+    "kurtosis": "translational velocity kurtosis <v^4>/<v^2>^2 (2 in 2D and 5/3 in 3D for a Maxwellian)",
+}
+
+
+class SceneError(ValueError):
+    """An invalid scene; the message names the field, the value and what is allowed."""
+
+
+def max_volume_fraction(dim: int) -> float:
+    """The densest state the initial placement reaches: a square (2D) or simple-cubic (3D)
+    lattice with a gap of 1e-6 diameters, melted by the elastic equilibration."""
+    gap = 1.0 + 1e-6
+    return math.pi / 4.0 / gap ** 2 if dim == 2 else math.pi / 6.0 / gap ** 3
+
+
+@dataclass(frozen=True)
+class Stop:
+    """The run ends at the first of these that is reached."""
+    temperature: float = 1e-3
+    collisions_per_particle: float = 1e4
+    time: float = 1e9
+
+
+@dataclass(frozen=True)
+class Sampling:
+    """Sample times t = 0 and t_k = first * 10**(k / per_decade), k = 0, 1, ..."""
+    first: float = 0.01
+    per_decade: int = 10
+
+
+@dataclass(frozen=True)
+class Effects:
+    """What a scene asks the engines to simulate; derived, never set by hand."""
+    dimension: int
+    rotation: bool               # beta > -1: spins exist and change
+    normal_dissipation: bool     # r < 1
+    tangential_dissipation: bool  # |beta| < 1
+    contact_time_model: bool     # t_c > 0
+    observables: tuple[str, ...]
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One run.  Units: m = 1, diameter 2a = 1, T_tr(0) = 1 (see README, "Units")."""
+    dimension: int
+    particles: int
+    volume_fraction: float
+    restitution: float = 0.99
+    tangential_restitution: float = 0.0
+    inertia: float | None = None   # None: 1/2 in 2D, 2/5 in 3D
+    contact_time: float = 0.0
+    seed: int = 1
+    equilibration: float = 20.0
+    observables: tuple[str, ...] = ()
+    stop: Stop = field(default_factory=Stop)
+    sampling: Sampling = field(default_factory=Sampling)
+
+    def __post_init__(self):
+        if self.inertia is None:
+            object.__setattr__(self, "inertia", 0.5 if self.dimension == 2 else 0.4)
+        _validate(self)
+
+    # ---- derived ------------------------------------------------------------------------------
+    @property
+    def q(self) -> float:
+        return float(self.inertia)
+
+    @property
+    def box_length(self) -> float:
+        """L with V = L^D = N / (N/V)."""
+        from theory import number_density
+        return (self.particles / number_density(self.dimension, self.volume_fraction)) ** (1.0 / self.dimension)
+
+    def effects(self) -> Effects:
+        return Effects(
+            dimension=self.dimension,
+            rotation=self.tangential_restitution > -1.0,
+            normal_dissipation=self.restitution < 1.0,
+            tangential_dissipation=abs(self.tangential_restitution) < 1.0,
+            contact_time_model=self.contact_time > 0.0,
+            observables=tuple(self.observables),
+        )
+
+    def sample_times(self, t_max: float | None = None) -> list[float]:
+        """t = 0, then t_k = first * 10**(k/per_decade) up to min(t_max, stop.time)."""
+        t_end = self.stop.time if t_max is None else min(t_max, self.stop.time)
+        times, k = [0.0], 0
+        while True:
+            t = self.sampling.first * 10.0 ** (k / self.sampling.per_decade)
+            if t > t_end:
+                return times
+            times.append(t)
+            k += 1
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["observables"] = list(self.observables)
+        return d
+
+    def to_toml(self) -> str:
+        import tomli_w
+        return tomli_w.dumps(self.to_dict())
+
+    def replace(self, **changes) -> "Scene":
+        return scene_from_dict({**self.to_dict(), **changes})
+
+
+# ---- validation -----------------------------------------------------------------------------
+_TOP = {f.name for f in dataclasses.fields(Scene)}
+_SUB = {"stop": {f.name for f in dataclasses.fields(Stop)},
+        "sampling": {f.name for f in dataclasses.fields(Sampling)}}
+_REQUIRED = ("dimension", "particles", "volume_fraction")
+
+
+def _fail(name, value, allowed):
+    raise SceneError(f"scene field '{name}' = {value!r}: {allowed}")
+
+
+def _number(name, value, lo=None, hi=None, lo_open=False, hi_open=False, integer=False):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(name, value, f"must be {'an integer' if integer else 'a number'}")
+    if integer and not isinstance(value, int):
+        if not (isinstance(value, float) and value.is_integer()):
+            _fail(name, value, "must be an integer")
+    if not math.isfinite(value):
+        _fail(name, value, "must be finite")
+    if lo is not None and (value < lo or (lo_open and value == lo)) or \
+            hi is not None and (value > hi or (hi_open and value == hi)):
+        lo_s = "(" if lo_open else "["
+        hi_s = ")" if hi_open else "]"
+        _fail(name, value, f"must be in {lo_s}{'-inf' if lo is None else f'{lo:g}'}, "
+                           f"{'inf' if hi is None else f'{hi:g}'}{hi_s}")
+
+
+def _validate(s: Scene):
+    if isinstance(s.dimension, bool) or s.dimension not in (2, 3):
+        _fail("dimension", s.dimension, "must be 2 (disks) or 3 (spheres)")
+    _number("particles", s.particles, lo=2, integer=True)
+    _number("volume_fraction", s.volume_fraction, lo=0.0, lo_open=True)
+    vmax = max_volume_fraction(s.dimension)
+    if s.volume_fraction > vmax:
+        _fail("volume_fraction", s.volume_fraction,
+              f"the initial placement reaches at most {vmax:.6f} in {s.dimension}D "
+              f"({'square' if s.dimension == 2 else 'simple-cubic'} lattice)")
+    _number("restitution", s.restitution, 0.0, 1.0)
+    _number("tangential_restitution", s.tangential_restitution, -1.0, 1.0)
+    _number("inertia", s.inertia, 0.0, 1.0, lo_open=True)
+    _number("contact_time", s.contact_time, lo=0.0)
+    _number("seed", s.seed, lo=0, hi=2 ** 63 - 1, integer=True)
+    _number("equilibration", s.equilibration, lo=0.0)
+    if not isinstance(s.observables, tuple) or not all(isinstance(o, str) for o in s.observables):
+        _fail("observables", s.observables, "must be a list of names")
+    for o in s.observables:
+        if o not in OBSERVABLES:
+            _fail("observables", o, f"unknown observable; known: {', '.join(sorted(OBSERVABLES))}")
+    if len(set(s.observables)) != len(s.observables):
+        _fail("observables", list(s.observables), "must not repeat a name")
+    _number("stop.temperature", s.stop.temperature, lo=0.0, hi=1.0, lo_open=True)
+    _number("stop.collisions_per_particle", s.stop.collisions_per_particle, lo=0.0, lo_open=True)
+    _number("stop.time", s.stop.time, lo=0.0, lo_open=True)
+    _number("sampling.first", s.sampling.first, lo=0.0, lo_open=True)
+    _number("sampling.per_decade", s.sampling.per_decade, lo=1, hi=1000, integer=True)
+    L = s.box_length
+    if L <= 2.0:
+        _fail("particles", s.particles,
+              f"gives a box of side L = {L:.4g} diameters at volume fraction {s.volume_fraction:g}; "
+              "the periodic box must be longer than 2 diameters (use more particles)")
+
+
+def scene_from_dict(d: dict[str, Any]) -> Scene:
+    """Build and validate a Scene from a (TOML-shaped) dict."""
+    if not isinstance(d, dict):
+        raise SceneError(f"a scene must be a table of fields, got {type(d).__name__}")
+    unknown = sorted(set(d) - _TOP)
+    if unknown:
+        raise SceneError(f"unknown scene field '{unknown[0]}'; known fields: {', '.join(sorted(_TOP))}")
+    for k in _REQUIRED:
+        if k not in d:
+            raise SceneError(f"scene field '{k}' is required")
+    kw = dict(d)
+    for sub, cls in (("stop", Stop), ("sampling", Sampling)):
+        v = kw.get(sub, {})
+        if isinstance(v, (Stop, Sampling)):
+            continue
+        if not isinstance(v, dict):
+            _fail(sub, v, "must be a table")
+        bad = sorted(set(v) - _SUB[sub])
+        if bad:
+            raise SceneError(f"unknown scene field '{sub}.{bad[0]}'; known: "
+                             f"{', '.join(sub + '.' + x for x in sorted(_SUB[sub]))}")
+        for name, value in v.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                _fail(f"{sub}.{name}", value, "must be a number")
+        kw[sub] = cls(**v)
+    for name in ("particles", "seed", "dimension"):
+        if isinstance(kw.get(name), float) and kw[name].is_integer():
+            kw[name] = int(kw[name])
+    if isinstance(kw["sampling"].per_decade, float) and kw["sampling"].per_decade.is_integer():
+        kw["sampling"] = Sampling(kw["sampling"].first, int(kw["sampling"].per_decade))
+    obs = kw.get("observables", ())
+    if isinstance(obs, (list, tuple)):
+        kw["observables"] = tuple(obs)
+    for name in ("volume_fraction", "restitution", "tangential_restitution", "inertia",
+                 "contact_time", "equilibration"):
+        v = kw.get(name)
+        if isinstance(v, int) and not isinstance(v, bool):
+            kw[name] = float(v)
+    for name in ("particles", "seed", "dimension"):
+        v = kw.get(name)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int)):
+            _fail(name, v, "must be an integer")
+    for name in ("volume_fraction", "restitution", "tangential_restitution", "inertia",
+                 "contact_time", "equilibration"):
+        v = kw.get(name)
+        if v is not None and not (isinstance(v, float) and not isinstance(v, bool)):
+            _fail(name, v, "must be a number")
+    return Scene(**kw)
+
+
+def load_scene(path: str | Path, overrides: list[str] | None = None) -> Scene:
+    """Load a TOML scene file, apply ``--set key=value`` overrides, validate."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except FileNotFoundError:
+        raise SceneError(f"scene file not found: {p}") from None
+    except OSError as e:
+        raise SceneError(f"cannot read scene file {p}: {e.strerror}") from None
+    try:
+        d = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise SceneError(f"scene file {p} is not valid TOML: {e}") from None
+    for item in overrides or ():
+        key, value = parse_override(item)
+        _set_path(d, key, value)
+    return scene_from_dict(d)
+
+
+def parse_override(item: str):
+    """'restitution=0.6' -> ('restitution', 0.6); the value is read as a TOML value, and a bare
+    word that is not TOML is taken as a string."""
+    if "=" not in item:
+        raise SceneError(f"--set takes key=value, got {item!r}")
+    key, raw = item.split("=", 1)
+    key = key.strip()
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return key, value
+
+
+def _set_path(d: dict, key: str, value):
+    parts = key.split(".")
+    if len(parts) > 2 or (len(parts) == 2 and parts[0] not in _SUB):
+        raise SceneError(f"unknown scene field '{key}'")
+    if len(parts) == 2:
+        sub = d.setdefault(parts[0], {})
+        if not isinstance(sub, dict):
+            _fail(parts[0], sub, "must be a table")
+        sub[parts[1]] = value
+    else:
+        d[key] = value

@@ -1,0 +1,11 @@
+"""The kinetic theory of the homogeneous cooling state (paper Sec. III), solved three ways.
+
+Public API: :func:`constants`, :func:`contact_g`, :func:`time_scale`, :func:`tau_from_t`,
+:func:`t_from_tau`, :func:`solve` and the asymptotic formulas in :mod:`theory.asymptotics`.
+"""
+from .constants import (HCSConstants, UndefinedQuantityError, constants, contact_g,
+                        default_inertia, number_density, t_from_tau, tau_from_t, time_scale)
+from .solve import SOLVERS, solve
+
+__all__ = ["HCSConstants", "UndefinedQuantityError", "constants", "contact_g", "default_inertia",
+           "number_density", "t_from_tau", "tau_from_t", "time_scale", "SOLVERS", "solve"]
