@@ -184,3 +184,43 @@ def sum_fourth_of_norms(v):
             w += v[i, d] * v[i, d]
         s += w * w
     return s
+
+
+def image_shift(d, L):
+    """The periodic shift k L (k integer) that takes one coordinate difference d to the
+    minimum image in [-L/2, L/2)."""
+    return -math.floor(d / L + 0.5) * L
+
+
+# --------------------------------------------------------- numpy mirrors of the kernels --
+# The reference engine predicts one particle against all others at once.  These functions
+# perform, element by element, exactly the operations of contact_time_2d/3d and image_shift;
+# tests/test_collision.py checks that they agree bit for bit with the scalar kernels.
+def contact_times(pos_i, vel_i, t_i, pos, vel, clock, shift, skip_contact):
+    """Vectorized contact_time_2d/3d of particle i against the rows of (pos, vel, clock)."""
+    import numpy as np
+
+    tr = np.maximum(t_i, clock)
+    d = (pos_i + vel_i * (tr - t_i)[:, None]) - (pos + vel * (tr - clock)[:, None]) + shift
+    dv = vel_i - vel
+    D = pos.shape[1]
+    b = d[:, 0] * dv[:, 0] + d[:, 1] * dv[:, 1]
+    c = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
+    dv2 = dv[:, 0] * dv[:, 0] + dv[:, 1] * dv[:, 1]
+    if D == 3:
+        b = b + d[:, 2] * dv[:, 2]
+        c = c + d[:, 2] * d[:, 2]
+        dv2 = dv2 + dv[:, 2] * dv[:, 2]
+    c = c - 1.0
+    disc = b * b - dv2 * c
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(c <= 0.0, tr, tr + c / (np.sqrt(np.maximum(disc, 0.0)) - b))
+    ok = (b < 0.0) & ~(skip_contact & (c < 0.5)) & (disc > 0.0)
+    return np.where(ok, t, INF), dv2
+
+
+def image_shifts(d, L):
+    """Vectorized image_shift."""
+    import numpy as np
+
+    return -np.floor(d / L + 0.5) * L
