@@ -8,28 +8,18 @@ import math
 
 import numpy as np
 
-from roughgas.scene import Scene, SceneError
+from roughgas.scene import Scene, lattice_sites_per_side
 
 __all__ = ["lattice_positions", "maxwellian_velocities", "initial_positions_velocities"]
-
-#: smallest gap between lattice neighbours, in diameters
-LATTICE_GAP = 1e-6
-
 
 def lattice_positions(scene: Scene, rng: np.random.Generator) -> np.ndarray:
     """N of the n^D sites of a square (2D) or simple-cubic (3D) lattice, chosen at random,
     n = ceil(N^(1/D)).  Refuses a density the lattice cannot hold without overlap."""
     D, N, L = scene.dimension, scene.particles, scene.box_length
-    n = math.ceil(round(N ** (1.0 / D), 9))
-    while n ** D < N:
-        n += 1
+    n = lattice_sites_per_side(D, N)
     spacing = L / n
-    if spacing < 1.0 + LATTICE_GAP:
-        rho_max = scene.volume_fraction * (spacing / (1.0 + LATTICE_GAP)) ** D
-        raise SceneError(
-            f"scene field 'volume_fraction' = {scene.volume_fraction!r}: the initial lattice of "
-            f"{n}^{D} sites for N = {N} overlaps (spacing {spacing:.6f} < 1 diameter); "
-            f"at this N it reaches at most {rho_max:.6f}")
+    # the scene refused any density past this on loading (Scene validation)
+    assert spacing > 1.0, spacing  # no overlap
     sites = np.sort(rng.choice(n ** D, size=N, replace=False))
     idx = np.stack(np.unravel_index(sites, (n,) * D), axis=1).astype(float)
     return (idx + 0.5) * spacing

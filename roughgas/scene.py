@@ -27,11 +27,27 @@ class SceneError(ValueError):
     """An invalid scene; the message names the field, the value and what is allowed."""
 
 
-def max_volume_fraction(dim: int) -> float:
-    """The densest state the initial placement reaches: a square (2D) or simple-cubic (3D)
-    lattice with a gap of 1e-6 diameters, melted by the elastic equilibration."""
-    gap = 1.0 + 1e-6
-    return math.pi / 4.0 / gap ** 2 if dim == 2 else math.pi / 6.0 / gap ** 3
+LATTICE_GAP = 1e-6  # smallest gap between lattice neighbours, in diameters
+
+
+def lattice_sites_per_side(dim: int, particles: int) -> int:
+    """n = ceil(N^(1/D)): the initial lattice has n^D >= N sites."""
+    n = max(1, int(round(particles ** (1.0 / dim))) - 1)
+    while n ** dim < particles:
+        n += 1
+    return n
+
+
+def max_volume_fraction(dim: int, particles: int | None = None) -> float:
+    """The densest state the initial placement reaches: N of the n^D sites of a square (2D) or
+    simple-cubic (3D) lattice, n = ceil(N^(1/D)), with a gap of 1e-6 diameters, melted by the
+    elastic equilibration.  Without N: the limit of large N."""
+    gap = 1.0 + LATTICE_GAP
+    per_site = math.pi / 4.0 if dim == 2 else math.pi / 6.0
+    if particles is None:
+        return per_site / gap ** dim
+    n = lattice_sites_per_side(dim, particles)
+    return particles * per_site / (n * gap) ** dim
 
 
 @dataclass(frozen=True)
@@ -161,11 +177,14 @@ def _validate(s: Scene):
         _fail("dimension", s.dimension, "must be 2 (disks) or 3 (spheres)")
     _number("particles", s.particles, lo=2, integer=True)
     _number("volume_fraction", s.volume_fraction, lo=0.0, lo_open=True)
-    vmax = max_volume_fraction(s.dimension)
-    if s.volume_fraction > vmax:
-        _fail("volume_fraction", s.volume_fraction,
-              f"the initial placement reaches at most {vmax:.6f} in {s.dimension}D "
-              f"({'square' if s.dimension == 2 else 'simple-cubic'} lattice)")
+    if isinstance(s.particles, int) and s.particles >= 2:
+        vmax = max_volume_fraction(s.dimension, s.particles)
+        if s.volume_fraction > vmax:
+            n = lattice_sites_per_side(s.dimension, s.particles)
+            _fail("volume_fraction", s.volume_fraction,
+                  f"the initial placement ({'square' if s.dimension == 2 else 'simple-cubic'} "
+                  f"lattice of {n}^{s.dimension} sites) reaches at most {vmax:.6f} for "
+                  f"N = {s.particles} in {s.dimension}D")
     _number("restitution", s.restitution, 0.0, 1.0)
     _number("tangential_restitution", s.tangential_restitution, -1.0, 1.0)
     _number("inertia", s.inertia, 0.0, 1.0, lo_open=True)

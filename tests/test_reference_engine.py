@@ -140,3 +140,37 @@ def test_contact_time_model_makes_recent_colliders_elastic():
                    contact_time=0.05, stop={"collisions_per_particle": 10}))
     assert tr.metadata["effects"]["contact_time_model"] is True
     assert tr.metadata["counters"]["elastic_by_contact_time"] > 0
+
+
+@pytest.mark.parametrize("dim,beta", [(2, 0.0), (3, 0.5), (2, -0.7)])
+def test_every_collision_loses_exactly_the_energy_of_the_rule(dim, beta):
+    """The engine applies Eqs. (1)-(4) with the right normal and velocities: the energy change
+    of each collision equals the exact formula of the pre-collision relative velocities."""
+    from reference import physics
+    e = ReferenceEngine(scene(dimension=dim, restitution=0.7, tangential_restitution=beta,
+                              volume_fraction=0.25 if dim == 2 else 0.15))
+    e.start()
+    ledger = []
+    original = e._collide
+
+    def checked(s, i, j, t, r, b):
+        E0 = total_energy(e)
+        xi = s.pos[i] + s.vel[i] * (t - s.clock[i])
+        xj = s.pos[j] + s.vel[j] * (t - s.clock[j])
+        d = xi - xj
+        d -= e.L * np.floor(d / e.L + 0.5)
+        n = d / np.linalg.norm(d)
+        g = s.vel[i] - s.vel[j]
+        gn = g @ n
+        w = (s.spin[i] + s.spin[j]) * e.I / e.I
+        vr = -0.5 * (w * np.array([-n[1], n[0]]) if dim == 2 else np.cross(w, n))
+        gt = g - gn * n + vr
+        original(s, i, j, t, r, b)
+        dE = physics.collision_energy_change(gn * gn, gt @ gt, r, b, e.scene.q)
+        ledger.append((total_energy(e) - E0 - dE) / E0)
+
+    e._collide = checked
+    n = 0
+    while n < 2000:
+        n += e.step()
+    assert max(abs(x) for x in ledger) <= 1e-13

@@ -1,0 +1,169 @@
+"""The `roughgas` command: run scenes, solve the theory, show scenes.
+
+Errors a user can cause (a bad scene, a missing file, an existing output folder) end with one
+line on stderr that names the cause, and exit code 2.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .scene import SceneError, load_scene
+
+ENGINES = ("fast", "reference")
+
+
+class UsageError(Exception):
+    """A user error: printed as one line, exit code 2."""
+
+
+def default_scene_path() -> Path:
+    """The small embedded default scene (2D, N = 198, rho = 0.25, r = 0.99, beta = 0)."""
+    return Path(str(resources.files("roughgas") / "scenes" / "default.toml"))
+
+
+def get_engine(name: str):
+    if name == "reference":
+        import reference
+        return reference.run
+    if name == "fast":
+        try:
+            import fast
+            return fast.run
+        except (ImportError, AttributeError):
+            raise UsageError("the fast engine is not available in this version; use --engine reference")
+    raise UsageError(f"unknown engine {name!r}; choose one of {', '.join(ENGINES)}")
+
+
+def theory_deviation(traj) -> dict:
+    """Largest relative deviation of the sampled T and R from the theory (exact solver), over
+    the samples after the first collision per particle (before it, a handful of collisions
+    cannot represent an average)."""
+    import theory
+    sc = traj.scene
+    df = traj.samples[traj.samples["collisions_per_particle"] >= 1.0]
+    if len(df) < 2:
+        return {}
+    th = theory.solve(sc.dimension, sc.restitution, sc.tangential_restitution, df["tau"].to_numpy(),
+                      solver="exact", q=sc.q)
+    out = {"T": float(np.max(np.abs(df["T"].to_numpy() / th["T"].to_numpy() - 1)))}
+    mask = th["R"].to_numpy() > 0
+    if mask.any():
+        out["R"] = float(np.max(np.abs(df["R"].to_numpy()[mask] / th["R"].to_numpy()[mask] - 1)))
+    return out
+
+
+def cmd_run(args) -> int:
+    path = Path(args.scene) if args.scene else default_scene_path()
+    sc = load_scene(path, args.set)
+    out = Path(args.out) if args.out else Path("out") / path.stem
+    if out.exists() and any(out.iterdir()) and not args.force:
+        raise UsageError(f"output folder {out} exists and is not empty; use --force to overwrite")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UsageError(f"cannot create output folder {out}: {e.strerror}")
+    engine = get_engine(args.engine)
+    if not args.quiet:
+        print(f"roughgas: {args.engine} engine, {sc.dimension}D, N = {sc.particles}, "
+              f"volume fraction {sc.volume_fraction:g}, r = {sc.restitution:g}, "
+              f"beta = {sc.tangential_restitution:g}, seed {sc.seed}", file=sys.stderr)
+    traj = engine(sc)
+    traj.write(out)
+    if not args.quiet:
+        m = traj.metadata
+        dev = theory_deviation(traj)
+        last = traj.samples.iloc[-1]
+        print(f"{m['counters']['collisions']} collisions in {m['wall_seconds']:.2f} s "
+              f"(stopped by {m['stopped_by']}); last sample: tau = {last['tau']:.4g}, "
+              f"T = {last['T']:.4g}, R = {last['R']:.4g}")
+        if dev:
+            print("largest relative deviation from the theory (Eqs. 15/21, exact solver) after "
+                  "the first collision per particle: "
+                  + ", ".join(f"{k} {v:.3g}" for k, v in dev.items()))
+        print(f"wrote {out / 'energies.csv'} and {out / 'run.json'}")
+    return 0
+
+
+def cmd_theory(args) -> int:
+    import theory
+    if not (args.tau_max > 0 and math.isfinite(args.tau_max)):
+        raise UsageError(f"--tau-max must be a positive number, got {args.tau_max}")
+    if args.points < 2:
+        raise UsageError(f"--points must be at least 2, got {args.points}")
+    tau_min = args.tau_min if args.tau_min is not None else min(1e-3, args.tau_max / 10)
+    if not (0 < tau_min < args.tau_max):
+        raise UsageError(f"--tau-min must be in (0, tau-max), got {tau_min}")
+    tau = np.logspace(math.log10(tau_min), math.log10(args.tau_max), args.points)
+    try:
+        df = theory.solve(args.dim, args.r, args.beta, tau, solver=args.solver, rtol=args.rtol,
+                          T0=args.T0, R0=args.R0, q=args.q, method=args.method)
+    except ValueError as e:
+        raise UsageError(str(e))
+    sys.stdout.write(df.to_csv(index=False, float_format="%.17g"))
+    return 0
+
+
+def cmd_scene(args) -> int:
+    sc = load_scene(args.scene, args.set)
+    print(sc.to_toml(), end="")
+    print("# effects: " + ", ".join(f"{k} = {v}" for k, v in sc.effects().as_dict().items()))
+    print(f"# box length L = {sc.box_length:.10g}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="roughgas", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("run", help="run a scene (default: the small embedded scene)")
+    r.add_argument("scene", nargs="?", help="scene TOML file (default: embedded default)")
+    r.add_argument("--engine", choices=ENGINES, default="fast")
+    r.add_argument("--out", help="output folder (default: out/<scene name>)")
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene field, e.g. --set restitution=0.6 --set stop.temperature=1e-4")
+    r.add_argument("--quiet", action="store_true", help="print nothing on success")
+    r.add_argument("--force", action="store_true", help="overwrite an existing output folder")
+    r.set_defaults(func=cmd_run)
+
+    t = sub.add_parser("theory", help="solve Eqs. (15)/(21); prints CSV tau,T,R")
+    t.add_argument("--dim", type=int, choices=(2, 3), required=True)
+    t.add_argument("--r", type=float, required=True, help="normal restitution")
+    t.add_argument("--beta", type=float, required=True, help="tangential restitution")
+    t.add_argument("--q", type=float, default=None, help="I/(m a^2) (default 1/2 in 2D, 2/5 in 3D)")
+    t.add_argument("--tau-max", type=float, required=True)
+    t.add_argument("--tau-min", type=float, default=None)
+    t.add_argument("--points", type=int, default=200)
+    t.add_argument("--solver", choices=("heyoka", "scipy", "exact"), default="heyoka")
+    t.add_argument("--method", default="DOP853", help="scipy method (RK45, DOP853, LSODA, Radau, ...)")
+    t.add_argument("--rtol", type=float, default=1e-12)
+    t.add_argument("--T0", type=float, default=1.0)
+    t.add_argument("--R0", type=float, default=0.0)
+    t.set_defaults(func=cmd_theory)
+
+    s = sub.add_parser("scene", help="validate a scene and show it with its derived effects")
+    s.add_argument("scene")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    s.set_defaults(func=cmd_scene)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (SceneError, UsageError) as e:
+        print(f"roughgas: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("roughgas: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
