@@ -208,8 +208,8 @@ class ReferenceEngine:
         i, j, t, contact = self._next_event(s)
         if not math.isfinite(t):
             raise RuntimeError("no further event: every pair recedes forever (check the scene)")
-        if t < s.time:  # predicted a hair in the past by round-off: happens now
-            t = s.time
+        if t < self.t_last_collision:  # predicted a hair in the past by round-off
+            t = self.t_last_collision
             self.counters["clamped_to_now"] += 1
         if not contact:
             s.time = t
@@ -217,6 +217,7 @@ class ReferenceEngine:
             self._repredict_after(s, i, j)
             return False
         self._collide(s, i, j, t, r, beta)
+        self.t_last_collision = t
         self._repredict_after(s, i, j)
         return True
 
@@ -245,6 +246,7 @@ class ReferenceEngine:
     def equilibrate(self, s: State) -> State:
         """Elastic smooth collisions (r = 1, beta = -1), then the quench at t = 0."""
         target = int(round(self.scene.equilibration * self.N / 2))
+        self.t_last_collision = -INF
         self._predict_all(s)
         done = 0
         while done < target:
@@ -257,6 +259,7 @@ class ReferenceEngine:
                         for d in range(self.D)]
         s.clock[:] = 0.0
         s.time = 0.0
+        self.t_last_collision = 0.0
         s.collisions = 0
         T, _ = self.temperatures(s)
         s.vel *= 1.0 / math.sqrt(T)
@@ -292,6 +295,7 @@ class ReferenceEngine:
             s.pos[i] = [physics.advance(s.pos[i, d], s.vel[i, d], s.time - s.clock[i], self.L)
                         for d in range(self.D)]
         s.clock[:] = s.time
+        self.t_last_collision = s.time
         s.vel *= -1.0
         if s.spin is not None:
             s.spin *= -1.0

@@ -186,9 +186,14 @@ def sum_fourth_of_norms(v):
     return s
 
 
+def image_count(d, L):
+    """The integer k (as a float) with d + k L the minimum image of a coordinate difference d."""
+    return -math.floor(d / L + 0.5)
+
+
 def image_shift(d, L):
-    """The periodic shift k L (k integer) that takes one coordinate difference d to the
-    minimum image in [-L/2, L/2)."""
+    """The periodic shift k L that takes one coordinate difference d to the minimum image in
+    [-L/2, L/2): image_count(d, L) * L."""
     return -math.floor(d / L + 0.5) * L
 
 

@@ -1,0 +1,216 @@
+"""The fast event-driven engine: the reference's physics, numba-compiled scheduling.
+
+One abstraction: :class:`FastEngine` owns the state of a run as flat structure-of-arrays
+(positions, velocities and spins as (D, N) arrays) and advances it with the compiled event loop
+of :mod:`fast.kernels`, chosen for the scene's effects.  Same scene in, same
+:class:`~roughgas.trajectory.Trajectory` out as :mod:`reference.engine`, and the same order of
+operations (equilibration, quench, event loop with samples); the two agree event for event.
+"""
+from __future__ import annotations
+
+import math
+import time as _time
+
+import numpy as np
+import pandas as pd
+
+import theory
+from reference.initial import initial_positions_velocities
+from reference.physics import collision_coefficients
+from roughgas.scene import Scene
+from roughgas.trajectory import BASE_COLUMNS, Trajectory
+
+from . import kernels as K
+
+__all__ = ["FastEngine", "run"]
+
+A_RADIUS = 0.5
+COUNTER_NAMES = ["collisions", "cell_crossings", "repredictions", "stale_events",
+                 "partner_rescans", "clamped_to_now", "elastic_by_contact_time", "heap_pushes"]
+
+
+class FastEngine:
+    name = "fast"
+
+    def __init__(self, scene: Scene, log_capacity: int = 0):
+        self.scene = scene
+        self.effects = scene.effects()
+        D = self.D = scene.dimension
+        N = self.N = scene.particles
+        L = self.L = scene.box_length
+        self.I = scene.q * A_RADIUS ** 2
+        self.nside = int(math.floor(L / (1.0 + 1e-9)))  # cells of side >= 1 diameter
+        self.allpairs = self.nside < 3
+        if self.allpairs:
+            self.nside = 1
+        self.w = L / self.nside
+        self.variant = dict(dimension=D, rotation=self.effects.rotation,
+                            contact_time_model=self.effects.contact_time_model,
+                            all_pairs=self.allpairs, cells_per_side=self.nside)
+        self.log_capacity = log_capacity
+        self.compile_seconds = 0.0
+        self.kern = K.build(D, self.effects.rotation, self.effects.contact_time_model, self.allpairs)
+        self._alloc()
+
+    # ---- state -------------------------------------------------------------------------------
+    def _alloc(self):
+        D, N = self.D, self.N
+        i64 = np.int64
+        self.x = np.zeros((D, N))
+        self.v = np.zeros((D, N))
+        ns = 1 if D == 2 else 3
+        self.spin = np.zeros((ns, 0))        # allocated at the quench, and only with rotation
+        self.clock = np.zeros(N)
+        self.partner = np.full(N, -1, i64)
+        self.last = np.zeros(0)               # the t_c model's last collision times, if asked
+        self.img = np.zeros((D, N), i64)
+        self.cell = np.zeros((3, N), i64)
+        self.head = np.full(self.nside ** D, -1, i64)
+        self.nxt = np.full(N, -1, i64)
+        self.prv = np.full(N, -1, i64)
+        self.ev = np.zeros(N, i64)
+        self.tmin = np.full(N, math.inf)
+        cap = 8 * N + 64
+        self.H = np.zeros(1, i64)
+        self.heap = [np.zeros(cap), np.zeros(cap, i64), np.zeros(cap, i64), np.zeros(cap, np.int8),
+                     np.zeros(cap, i64), np.zeros(cap, i64), np.zeros(cap, i64), np.zeros(cap, i64)]
+        self.cnt = np.zeros(K.N_COUNTERS, i64)
+        self.ncoll = np.zeros(1, i64)
+        self.now = np.zeros(1)
+        self.t_last = np.full(1, -math.inf)
+        self.no_log = (np.zeros(0, i64), np.zeros(0, i64), np.zeros(0))
+        self.log = self.no_log
+        sc = self.scene
+        self.coef = np.array([collision_coefficients(sc.restitution, sc.tangential_restitution, sc.q, A_RADIUS),
+                              collision_coefficients(1.0, -1.0, sc.q, A_RADIUS)])
+
+    def _predict_all(self):
+        if not self.allpairs:
+            K.build_cells(self.x, self.w, self.nside, self.cell, self.head, self.nxt, self.prv, self.img)
+        self.tmin[:] = math.inf
+        self.kern[1](self.now[0], self.x, self.v, self.clock, self.partner, self.img, self.cell,
+                     self.head, self.nxt, self.nside, self.w, self.L, self.ev, self.tmin, self.H,
+                     *self.heap, self.cnt)
+
+    def _advance(self, t_limit: float, max_coll: int, coef, tc: float) -> int:
+        """Events with time < t_limit until max_coll collisions; grows the heap if needed."""
+        while True:
+            st = self.kern[0](t_limit, max_coll, self.now, self.x, self.v, self.spin, self.clock,
+                              self.partner, self.last, self.img, self.cell, self.head, self.nxt,
+                              self.prv, self.nside, self.w, self.L, coef, tc, self.ev, self.tmin,
+                              self.H, *self.heap, self.cnt, *self.log, self.ncoll, self.t_last)
+            if st != K.HEAP_FULL:
+                return st
+            K.heap_compact(self.H, *self.heap, self.ev)
+            cap = self.heap[0].shape[0]
+            if self.H[0] > cap // 2:
+                n = int(self.H[0])
+                self.heap = [np.concatenate([a[:n], np.zeros(cap, a.dtype)]) for a in self.heap]
+
+    # ---- the run ------------------------------------------------------------------------------
+    def start(self):
+        """Equilibration at r = 1, beta = -1 and the quench at t = 0 (as the reference)."""
+        sc = self.scene
+        pos, vel = initial_positions_velocities(sc)
+        self.x[:] = pos.T
+        self.v[:] = vel.T
+        # The compiled kernel reads spins and the t_c clocks from the first collision on.  In the
+        # equilibration (beta = -1, t_c = 0) eta = c_w = 0, so the rough rule gives bitwise the
+        # smooth one (x + 0 y = x) and leaves the spins at 0; the t_c rule never fires (last <= t).
+        if self.effects.rotation:
+            self.spin = np.zeros((1 if self.D == 2 else 3, self.N))
+        if self.effects.contact_time_model:
+            self.last = np.full(self.N, -math.inf)
+        c0 = _time.perf_counter()
+        self._predict_all()
+        elastic = np.array([self.coef[1], self.coef[1]])
+        self._advance(-math.inf, 0, elastic, 0.0)  # compiles (or loads) the event loop
+        self.compile_seconds = _time.perf_counter() - c0
+        target = int(round(sc.equilibration * self.N / 2))
+        if target > 0:
+            st = self._advance(math.inf, target, elastic, 0.0)
+            if st == K.NO_EVENTS:
+                raise RuntimeError("no further event during equilibration")
+        self.equilibration_collisions = int(self.ncoll[0])
+        K.quench_positions(self.x, self.v, self.clock, self.now[0], self.L)
+        self.clock[:] = 0.0
+        self.now[0] = 0.0
+        self.t_last[0] = 0.0
+        self.ncoll[0] = 0
+        self.cnt[:] = 0
+        T = K.sum_squares_soa(self.v) / (self.N * self.D)
+        self.v *= 1.0 / math.sqrt(T)
+        if self.effects.rotation:
+            self.spin[:] = 0.0
+        if self.effects.contact_time_model:
+            self.last[:] = -math.inf
+        self.H[0] = 0
+        self._predict_all()
+        if self.log_capacity:
+            self.log = (np.zeros(self.log_capacity, np.int64), np.zeros(self.log_capacity, np.int64),
+                        np.zeros(self.log_capacity))
+
+    def temperatures(self):
+        T = K.sum_squares_soa(self.v) / (self.N * self.D)
+        R = 0.0
+        if self.effects.rotation:
+            R = self.I * K.sum_squares_soa(self.spin) / (self.N * (2 * self.D - 3))
+        return T, R
+
+    def sample(self, t: float) -> list:
+        T, R = self.temperatures()
+        row = [t, self.tau_per_t * t, T, R, 2.0 * float(self.ncoll[0]) / self.N]
+        if "kurtosis" in self.effects.observables:
+            v2 = K.sum_squares_soa(self.v)
+            row.append(self.N * K.sum_fourth_soa(self.v) / (v2 * v2))
+        return row
+
+    def event_log(self):
+        """(lower index, higher index, time) of the logged collisions."""
+        n = min(int(self.ncoll[0]), self.log_capacity)
+        return list(zip(self.log[0][:n].tolist(), self.log[1][:n].tolist(), self.log[2][:n].tolist()))
+
+    def run(self) -> Trajectory:
+        wall0 = _time.perf_counter()
+        sc = self.scene
+        self.tau_per_t = theory.tau_from_t(sc.dimension, sc.volume_fraction, 1.0)
+        self.start()
+        run0 = _time.perf_counter()
+        max_coll = int(math.ceil(sc.stop.collisions_per_particle * self.N / 2.0))
+        rows, stopped = [], "time"
+        for t_s in sc.sample_times():
+            st = self._advance(t_s, max_coll, self.coef, sc.contact_time)
+            if st == K.REACHED_COLLISIONS:
+                stopped = "collisions_per_particle"
+                break
+            if st == K.NO_EVENTS:
+                raise RuntimeError("no further event: every pair recedes forever (check the scene)")
+            rows.append(self.sample(t_s))
+            if rows[-1][2] <= sc.stop.temperature:
+                stopped = "temperature"
+                break
+        run_seconds = _time.perf_counter() - run0
+        counters = dict(zip(COUNTER_NAMES, (int(c) for c in self.cnt)))
+        counters["equilibration_collisions"] = self.equilibration_collisions
+        meta = {"engine": self.name, "seed": sc.seed, "effects": self.effects.as_dict(),
+                "compiled_variant": self.variant, "stopped_by": stopped, "counters": counters,
+                "final_time": float(self.now[0]), "compile_seconds": self.compile_seconds,
+                "run_seconds": run_seconds, "wall_seconds": _time.perf_counter() - wall0,
+                **_versions()}
+        columns = list(BASE_COLUMNS) + list(sc.observables)
+        return Trajectory(pd.DataFrame(rows, columns=columns), sc, meta)
+
+
+def _versions() -> dict:
+    import platform
+
+    import numba
+    import numpy
+    import roughgas
+    return {"roughgas_version": roughgas.__version__, "numpy_version": numpy.__version__,
+            "numba_version": numba.__version__, "python_version": platform.python_version()}
+
+
+def run(scene: Scene, log_capacity: int = 0) -> Trajectory:
+    """Run a scene with the fast engine."""
+    return FastEngine(scene, log_capacity).run()

@@ -1,0 +1,559 @@
+"""Compiled event loops: one numba kernel per combination of compile-time effects.
+
+One abstraction: :func:`build` returns the event-loop kernel for (dimension, rotation, t_c
+model, all-pairs), compiled with ``numba.njit(cache=True)`` and no fastmath.  The physics is the
+reference's: the collision rule and the contact times are the functions of
+:mod:`reference.physics`, compiled here as they are, so both engines perform the same
+floating-point operations in the same order.  What is new here is only the scheduling:
+
+* linked cells of side >= 1 diameter with cell-crossing events (``allpairs`` = False), or, for
+  boxes shorter than three cells, all pairs at the minimum image with a re-prediction horizon
+  (L/2 - 1)/|v_ij| as in the reference;
+* per-particle clocks (the delayed update of App. B) and integer image counters, so a
+  particle's current wrapped position is x + v (t - clock) - img L without touching x;
+* lazy invalidation: every event carries the collision counters of its particles; each
+  prediction pushes only the particle's earliest event; an event whose own particle is
+  unchanged but whose partner has collided since triggers a re-prediction of that particle;
+* an array-backed binary heap ordered by (time, lower index, higher index), the reference's
+  tie-break.
+
+A smooth scene (rotation = False) compiles no spin code and allocates no spin array (the kernel
+receives a size-0 placeholder it never reads); the t_c model likewise.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+from pathlib import Path
+
+import numba
+import numpy as np
+from numba import njit
+
+from reference import physics as P
+
+
+def _source_fingerprint() -> str:
+    """Hash of the sources compiled here.  numba's cache key covers a function's own bytecode
+    and closure values but not the functions it calls in other files, so a change to
+    reference/physics.py would otherwise load stale machine code (seen here)."""
+    h = hashlib.sha256()
+    for f in (Path(__file__), Path(P.__file__)):
+        h.update(f.read_bytes())
+    h.update(numba.__version__.encode())
+    h.update(os.environ.get("ROUGHGAS_BOUNDSCHECK", "0").encode())
+    return h.hexdigest()[:16]
+
+
+SOURCE_FINGERPRINT = _source_fingerprint()
+if not os.environ.get("NUMBA_CACHE_DIR"):
+    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+    numba.config.CACHE_DIR = str(base / "roughgas" / f"numba-{SOURCE_FINGERPRINT}")
+
+# never fastmath: NaN checks and bit-for-bit agreement depend on it.  ROUGHGAS_BOUNDSCHECK=1
+# compiles every kernel with index checks (slow; for debugging and for one test).
+_JIT = dict(cache=True, boundscheck=bool(int(os.environ.get("ROUGHGAS_BOUNDSCHECK", "0"))))
+
+collide_2d = njit(**_JIT)(P.collide_2d)
+collide_3d = njit(**_JIT)(P.collide_3d)
+collide_smooth_2d = njit(**_JIT)(P.collide_smooth_2d)
+collide_smooth_3d = njit(**_JIT)(P.collide_smooth_3d)
+contact_time_2d = njit(**_JIT)(P.contact_time_2d)
+contact_time_3d = njit(**_JIT)(P.contact_time_3d)
+advance = njit(**_JIT)(P.advance)
+image_shift = njit(**_JIT)(P.image_shift)
+image_count = njit(**_JIT)(P.image_count)
+
+INF = math.inf
+KIND_COLLISION, KIND_CROSSING, KIND_HORIZON = 0, 1, 2
+# status codes returned by the kernel
+REACHED_TIME, REACHED_COLLISIONS, NO_EVENTS, HEAP_FULL = 0, 1, 2, 3
+# counters
+C_COLL, C_CROSS, C_HORIZON, C_STALE, C_RESCAN, C_CLAMP, C_TC, C_PUSH = range(8)
+N_COUNTERS = 8
+
+
+@njit(**_JIT)
+def quench_positions(x, v, clock, now, L):
+    """Every particle advanced to now (the delayed update of App. B), folded into the box."""
+    for i in range(x.shape[1]):
+        for d in range(x.shape[0]):
+            x[d, i] = advance(x[d, i], v[d, i], now - clock[i], L)
+
+
+@njit(**_JIT)
+def build_cells(x, w, nside, cell, head, nxt, prv, img):
+    """Cell coordinates from positions in [0, L), linked lists, image counters 0."""
+    D = x.shape[0]
+    head[:] = -1
+    img[:, :] = 0
+    cell[:, :] = 0
+    for i in range(x.shape[1]):
+        c = 0
+        for d in range(D - 1, -1, -1):
+            k = int(math.floor(x[d, i] / w))
+            if k >= nside:
+                k = nside - 1
+            elif k < 0:
+                k = 0
+            cell[d, i] = k
+            c = c * nside + k
+        prv[i] = -1
+        nxt[i] = head[c]
+        if head[c] >= 0:
+            prv[head[c]] = i
+        head[c] = i
+
+
+@njit(**_JIT)
+def sum_squares_soa(a):
+    """sum of squares of a (D, N) array in the reference's (N, D) row order."""
+    s = 0.0
+    for i in range(a.shape[1]):
+        for d in range(a.shape[0]):
+            s += a[d, i] * a[d, i]
+    return s
+
+
+@njit(**_JIT)
+def sum_squares_1d(a):
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * a[i]
+    return s
+
+
+@njit(**_JIT)
+def sum_fourth_soa(v):
+    s = 0.0
+    for i in range(v.shape[1]):
+        w = 0.0
+        for d in range(v.shape[0]):
+            w += v[d, i] * v[d, i]
+        s += w * w
+    return s
+
+
+# ------------------------------------------------------------------------------- heap --
+@njit(**_JIT)
+def _less(ht, hlo, hhi, p, q):
+    if ht[p] != ht[q]:
+        return ht[p] < ht[q]
+    if hlo[p] != hlo[q]:
+        return hlo[p] < hlo[q]
+    return hhi[p] < hhi[q]
+
+
+@njit(**_JIT)
+def _swap(ht, ha, hb, hk, hca, hcb, hlo, hhi, p, q):
+    ht[p], ht[q] = ht[q], ht[p]
+    ha[p], ha[q] = ha[q], ha[p]
+    hb[p], hb[q] = hb[q], hb[p]
+    hk[p], hk[q] = hk[q], hk[p]
+    hca[p], hca[q] = hca[q], hca[p]
+    hcb[p], hcb[q] = hcb[q], hcb[p]
+    hlo[p], hlo[q] = hlo[q], hlo[p]
+    hhi[p], hhi[q] = hhi[q], hhi[p]
+
+
+@njit(**_JIT)
+def heap_push(H, ht, ha, hb, hk, hca, hcb, hlo, hhi, t, a, b, kind, ca, cb, lo, hi):
+    n = H[0]
+    ht[n], ha[n], hb[n], hk[n], hca[n], hcb[n], hlo[n], hhi[n] = t, a, b, kind, ca, cb, lo, hi
+    H[0] = n + 1
+    while n > 0:
+        p = (n - 1) >> 1
+        if _less(ht, hlo, hhi, n, p):
+            _swap(ht, ha, hb, hk, hca, hcb, hlo, hhi, n, p)
+            n = p
+        else:
+            break
+
+
+@njit(**_JIT)
+def heap_pop(H, ht, ha, hb, hk, hca, hcb, hlo, hhi):
+    """Remove the top entry (the caller has read it)."""
+    n = H[0] - 1
+    H[0] = n
+    if n == 0:
+        return
+    _swap(ht, ha, hb, hk, hca, hcb, hlo, hhi, 0, n)
+    p = 0
+    while True:
+        c = 2 * p + 1
+        if c >= n:
+            break
+        if c + 1 < n and _less(ht, hlo, hhi, c + 1, c):
+            c += 1
+        if _less(ht, hlo, hhi, c, p):
+            _swap(ht, ha, hb, hk, hca, hcb, hlo, hhi, c, p)
+            p = c
+        else:
+            break
+
+
+# ----------------------------------------------------------------------------- kernels --
+_CACHE: dict = {}
+
+
+def build(D: int, rotation: bool, tc_model: bool, allpairs: bool):
+    """The event loop for one combination of compile-time effects (cached per process; numba
+    caches the machine code on disk across processes)."""
+    key = (D, rotation, tc_model, allpairs)
+    if key in _CACHE:
+        return _CACHE[key]
+    THREE_D = D == 3
+    ROT = rotation
+    TC = tc_model
+    ALL = allpairs
+
+    @njit(**_JIT)
+    def pair_time(i, j, kx, ky, kz, x, v, clock, partner, L):
+        skip = partner[i] == j and partner[j] == i
+        if THREE_D:
+            return contact_time_3d(x[0, i], x[1, i], x[2, i], v[0, i], v[1, i], v[2, i], clock[i],
+                                   x[0, j], x[1, j], x[2, j], v[0, j], v[1, j], v[2, j], clock[j],
+                                   kx * L, ky * L, kz * L, skip)
+        return contact_time_2d(x[0, i], x[1, i], v[0, i], v[1, i], clock[i],
+                               x[0, j], x[1, j], v[0, j], v[1, j], clock[j], kx * L, ky * L, skip)
+
+    @njit(**_JIT)
+    def scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head, nxt,
+             nside, L, N):
+        """Earliest event of particle i: (time, partner, kind).  slab_dim < 0: all neighbour
+        cells; otherwise only the cells on side slab_sign of dimension slab_dim (a crossing)."""
+        tbest = INF
+        jbest = -1
+        kbest = KIND_COLLISION
+        if ALL:
+            for j in range(N):
+                if j == i:
+                    continue
+                kxf = image_count((x[0, i] + v[0, i] * (now - clock[i])) -
+                                  (x[0, j] + v[0, j] * (now - clock[j])), L)
+                kyf = image_count((x[1, i] + v[1, i] * (now - clock[i])) -
+                                  (x[1, j] + v[1, j] * (now - clock[j])), L)
+                kzf = 0.0
+                if THREE_D:
+                    kzf = image_count((x[2, i] + v[2, i] * (now - clock[i])) -
+                                      (x[2, j] + v[2, j] * (now - clock[j])), L)
+                t = pair_time(i, j, kxf, kyf, kzf, x, v, clock, partner, L)
+                dvx = v[0, i] - v[0, j]
+                dvy = v[1, i] - v[1, j]
+                dv2 = dvx * dvx + dvy * dvy
+                if THREE_D:
+                    dvz = v[2, i] - v[2, j]
+                    dv2 = dv2 + dvz * dvz
+                h = now + (0.5 * L - 1.0) / math.sqrt(dv2) if dv2 > 0.0 else INF
+                kind = KIND_COLLISION
+                if not (t <= h):
+                    t = h
+                    kind = KIND_HORIZON
+                if t < tbest or (t == tbest and j < jbest):
+                    tbest, jbest, kbest = t, j, kind
+            return tbest, jbest, kbest
+        cx = cell[0, i]
+        cy = cell[1, i]
+        cz = cell[2, i] if THREE_D else 0
+        zr = 1 if THREE_D else 0
+        for ox in range(-1, 2):
+            if slab_dim == 0 and ox != slab_sign:
+                continue
+            nx = cx + ox
+            wx = 0
+            if nx < 0:
+                nx += nside
+                wx = 1
+            elif nx >= nside:
+                nx -= nside
+                wx = -1
+            for oy in range(-1, 2):
+                if slab_dim == 1 and oy != slab_sign:
+                    continue
+                ny = cy + oy
+                wy = 0
+                if ny < 0:
+                    ny += nside
+                    wy = 1
+                elif ny >= nside:
+                    ny -= nside
+                    wy = -1
+                for oz in range(-zr, zr + 1):
+                    if slab_dim == 2 and oz != slab_sign:
+                        continue
+                    nz = cz + oz
+                    wz = 0
+                    if nz < 0:
+                        nz += nside
+                        wz = 1
+                    elif nz >= nside:
+                        nz -= nside
+                        wz = -1
+                    c = (nz * nside + ny) * nside + nx if THREE_D else ny * nside + nx
+                    j = head[c]
+                    while j >= 0:
+                        if j != i:
+                            kx = float(img[0, j] - img[0, i] + wx)
+                            ky = float(img[1, j] - img[1, i] + wy)
+                            kz = float(img[2, j] - img[2, i] + wz) if THREE_D else 0.0
+                            t = pair_time(i, j, kx, ky, kz, x, v, clock, partner, L)
+                            if t < tbest or (t == tbest and j < jbest):
+                                tbest, jbest = t, j
+                        j = nxt[j]
+        return tbest, jbest, kbest
+
+    @njit(**_JIT)
+    def crossing(i, now, x, v, clock, img, cell, w, L):
+        """Time and code (2 d + (v > 0)) of particle i leaving its cell."""
+        tbest = INF
+        code = -1
+        for d in range(D):
+            vd = v[d, i]
+            if vd > 0.0:
+                t = clock[i] + ((cell[d, i] + 1) * w + img[d, i] * L - x[d, i]) / vd
+                c = 2 * d + 1
+            elif vd < 0.0:
+                t = clock[i] + (cell[d, i] * w + img[d, i] * L - x[d, i]) / vd
+                c = 2 * d
+            else:
+                continue
+            if t < tbest:
+                tbest, code = t, c
+        if tbest < now:
+            tbest = now
+        return tbest, code
+
+    @njit(**_JIT)
+    def predict(i, now, slab_dim, slab_sign, full, with_crossing, x, v, clock, partner, img,
+                cell, head, nxt, nside, w, L, N, ev, tmin, H, ht, ha, hb, hk, hca, hcb, hlo, hhi,
+                cnt):
+        """Push i's earliest pair event (after a full scan, or when a slab scan beats tmin[i])
+        and, if asked (after a collision, at the start), its next cell crossing."""
+        t, j, kind = scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head,
+                          nxt, nside, L, N)
+        if j >= 0 and (full or t < tmin[i]):
+            lo = i if i < j else j
+            hi = j if i < j else i
+            heap_push(H, ht, ha, hb, hk, hca, hcb, hlo, hhi, t, i, j, kind, ev[i], ev[j], lo, hi)
+            tmin[i] = t
+            cnt[C_PUSH] += 1
+        elif full:
+            tmin[i] = INF
+        if with_crossing and not ALL:
+            tc_, code = crossing(i, now, x, v, clock, img, cell, w, L)
+            if code >= 0:
+                heap_push(H, ht, ha, hb, hk, hca, hcb, hlo, hhi, tc_, i, code, KIND_CROSSING,
+                          ev[i], 0, N + i, 0)
+                cnt[C_PUSH] += 1
+
+    @njit(**_JIT)
+    def collide_pair(i, j, t, x, v, spin, clock, partner, last, img, cell, w, L, coef, tc, cnt):
+        xi0 = advance(x[0, i], v[0, i], t - clock[i], L)
+        xi1 = advance(x[1, i], v[1, i], t - clock[i], L)
+        xj0 = advance(x[0, j], v[0, j], t - clock[j], L)
+        xj1 = advance(x[1, j], v[1, j], t - clock[j], L)
+        d0 = xi0 - xj0
+        d1 = xi1 - xj1
+        d0 = d0 + image_shift(d0, L)
+        d1 = d1 + image_shift(d1, L)
+        norm2 = d0 * d0 + d1 * d1
+        xi2 = 0.0
+        xj2 = 0.0
+        d2 = 0.0
+        if THREE_D:
+            xi2 = advance(x[2, i], v[2, i], t - clock[i], L)
+            xj2 = advance(x[2, j], v[2, j], t - clock[j], L)
+            d2 = xi2 - xj2
+            d2 = d2 + image_shift(d2, L)
+            norm2 = norm2 + d2 * d2
+        norm = math.sqrt(norm2)
+        n0 = d0 / norm
+        n1 = d1 / norm
+        n2 = d2 / norm
+        k = 0
+        if TC:
+            if last[i] > t - tc or last[j] > t - tc:
+                k = 1
+                cnt[C_TC] += 1
+        cn, eta, cw = coef[k, 0], coef[k, 1], coef[k, 2]
+        if THREE_D:
+            if ROT:
+                o = collide_3d(n0, n1, n2, v[0, i], v[1, i], v[2, i], v[0, j], v[1, j], v[2, j],
+                               spin[0, i], spin[1, i], spin[2, i], spin[0, j], spin[1, j],
+                               spin[2, j], cn, eta, cw, 0.5)
+                spin[0, i], spin[1, i], spin[2, i] = o[6], o[7], o[8]
+                spin[0, j], spin[1, j], spin[2, j] = o[9], o[10], o[11]
+                v[0, i], v[1, i], v[2, i], v[0, j], v[1, j], v[2, j] = o[0], o[1], o[2], o[3], o[4], o[5]
+            else:
+                o = collide_smooth_3d(n0, n1, n2, v[0, i], v[1, i], v[2, i],
+                                      v[0, j], v[1, j], v[2, j], cn)
+                v[0, i], v[1, i], v[2, i], v[0, j], v[1, j], v[2, j] = o[0], o[1], o[2], o[3], o[4], o[5]
+            x[2, i] = xi2
+            x[2, j] = xj2
+        else:
+            if ROT:
+                o2 = collide_2d(n0, n1, v[0, i], v[1, i], v[0, j], v[1, j], spin[0, i], spin[0, j],
+                                cn, eta, cw, 0.5)
+                v[0, i], v[1, i], v[0, j], v[1, j] = o2[0], o2[1], o2[2], o2[3]
+                spin[0, i], spin[0, j] = o2[4], o2[5]
+            else:
+                o3 = collide_smooth_2d(n0, n1, v[0, i], v[1, i], v[0, j], v[1, j], cn)
+                v[0, i], v[1, i], v[0, j], v[1, j] = o3[0], o3[1], o3[2], o3[3]
+        x[0, i] = xi0
+        x[1, i] = xi1
+        x[0, j] = xj0
+        x[1, j] = xj1
+        clock[i] = t
+        clock[j] = t
+        partner[i] = j
+        partner[j] = i
+        if TC:
+            last[i] = t
+            last[j] = t
+        if not ALL:
+            for p in (i, j):
+                for d in range(D):  # image counter consistent with the cell bookkeeping
+                    img[d, p] = int(math.floor((x[d, p] - (cell[d, p] + 0.5) * w) / L + 0.5))
+
+    @njit(**_JIT)
+    def move_cell(i, code, img, cell, head, nxt, prv, nside):
+        d = code >> 1
+        up = code & 1
+        c_old = (cell[2, i] * nside + cell[1, i]) * nside + cell[0, i] if THREE_D else \
+            cell[1, i] * nside + cell[0, i]
+        # unlink
+        if prv[i] >= 0:
+            nxt[prv[i]] = nxt[i]
+        else:
+            head[c_old] = nxt[i]
+        if nxt[i] >= 0:
+            prv[nxt[i]] = prv[i]
+        if up:
+            cell[d, i] += 1
+            if cell[d, i] >= nside:
+                cell[d, i] = 0
+                img[d, i] += 1
+        else:
+            cell[d, i] -= 1
+            if cell[d, i] < 0:
+                cell[d, i] = nside - 1
+                img[d, i] -= 1
+        c_new = (cell[2, i] * nside + cell[1, i]) * nside + cell[0, i] if THREE_D else \
+            cell[1, i] * nside + cell[0, i]
+        prv[i] = -1
+        nxt[i] = head[c_new]
+        if head[c_new] >= 0:
+            prv[head[c_new]] = i
+        head[c_new] = i
+        return d, 1 if up else -1
+
+    @njit(**_JIT)
+    def run_events(t_limit, max_coll, now, x, v, spin, clock, partner, last, img, cell, head,
+                   nxt, prv, nside, w, L, coef, tc, ev, tmin, H, ht, ha, hb, hk, hca, hcb, hlo,
+                   hhi, cnt, log_i, log_j, log_t, ncoll, t_last_coll):
+        """Carry out events with time < t_limit until ncoll[0] reaches max_coll.
+        now[0]: time of the last event; t_last_coll[0]: of the last collision."""
+        N = x.shape[1]
+        cap = ht.shape[0]
+        while True:
+            if H[0] == 0:
+                return NO_EVENTS
+            if H[0] + 2 * (D + 2) > cap:
+                return HEAP_FULL
+            t = ht[0]
+            if not (t < t_limit):
+                return REACHED_TIME
+            a = ha[0]
+            b = hb[0]
+            kind = hk[0]
+            ca = hca[0]
+            cb = hcb[0]
+            heap_pop(H, ht, ha, hb, hk, hca, hcb, hlo, hhi)
+            if ca != ev[a]:
+                cnt[C_STALE] += 1
+                continue
+            if kind == KIND_CROSSING:
+                cnt[C_CROSS] += 1
+                now[0] = t
+                sd, ss = move_cell(a, b, img, cell, head, nxt, prv, nside)
+                predict(a, t, sd, ss, False, False, x, v, clock, partner, img, cell, head, nxt,
+                        nside, w, L, N, ev, tmin, H, ht, ha, hb, hk, hca, hcb, hlo, hhi, cnt)
+                tcr, code = crossing(a, t, x, v, clock, img, cell, w, L)
+                if code >= 0:
+                    heap_push(H, ht, ha, hb, hk, hca, hcb, hlo, hhi, tcr, a, code,
+                              KIND_CROSSING, ev[a], 0, N + a, 0)
+                continue
+            if cb != ev[b] or kind == KIND_HORIZON:
+                # the partner changed since (or the horizon is reached): predict a again
+                if kind == KIND_HORIZON:
+                    cnt[C_HORIZON] += 1
+                    now[0] = t
+                else:
+                    cnt[C_RESCAN] += 1
+                tmin[a] = INF
+                predict(a, now[0] if now[0] > t else t, -1, 0, True, False, x, v, clock, partner,
+                        img, cell, head, nxt, nside, w, L, N, ev, tmin, H, ht, ha, hb, hk, hca,
+                        hcb, hlo, hhi, cnt)
+                continue
+            # a collision
+            if t < t_last_coll[0]:
+                t = t_last_coll[0]
+                cnt[C_CLAMP] += 1
+            collide_pair(a, b, t, x, v, spin, clock, partner, last, img, cell, w, L, coef, tc, cnt)
+            ev[a] += 1
+            ev[b] += 1
+            now[0] = t
+            t_last_coll[0] = t
+            k = ncoll[0]
+            if k < log_i.shape[0]:
+                log_i[k] = a if a < b else b
+                log_j[k] = b if a < b else a
+                log_t[k] = t
+            ncoll[0] = k + 1
+            cnt[C_COLL] += 1
+            predict(a, t, -1, 0, True, True, x, v, clock, partner, img, cell, head, nxt, nside, w,
+                    L, N, ev, tmin, H, ht, ha, hb, hk, hca, hcb, hlo, hhi, cnt)
+            predict(b, t, -1, 0, True, True, x, v, clock, partner, img, cell, head, nxt, nside, w,
+                    L, N, ev, tmin, H, ht, ha, hb, hk, hca, hcb, hlo, hhi, cnt)
+            if ncoll[0] >= max_coll:
+                return REACHED_COLLISIONS
+
+    @njit(**_JIT)
+    def predict_all(now, x, v, clock, partner, img, cell, head, nxt, nside, w, L, ev, tmin,
+                    H, ht, ha, hb, hk, hca, hcb, hlo, hhi, cnt):
+        N = x.shape[1]
+        H[0] = 0
+        for i in range(N):
+            predict(i, now, -1, 0, True, True, x, v, clock, partner, img, cell, head, nxt, nside,
+                    w, L, N, ev, tmin, H, ht, ha, hb, hk, hca, hcb, hlo, hhi, cnt)
+
+    kern = (run_events, predict_all)
+    _CACHE[key] = kern
+    return kern
+
+
+@njit(**_JIT)
+def heap_compact(H, ht, ha, hb, hk, hca, hcb, hlo, hhi, ev):
+    """Drop the entries whose own particle has collided since (they can never act; an entry
+    whose partner changed must stay: it triggers a re-prediction), then restore the heap."""
+    n = 0
+    for p in range(H[0]):
+        if hca[p] == ev[ha[p]]:
+            ht[n], ha[n], hb[n], hk[n], hca[n], hcb[n], hlo[n], hhi[n] = \
+                ht[p], ha[p], hb[p], hk[p], hca[p], hcb[p], hlo[p], hhi[p]
+            n += 1
+    H[0] = n
+    for start in range((n - 2) // 2, -1, -1):
+        p = start
+        while True:
+            c = 2 * p + 1
+            if c >= n:
+                break
+            if c + 1 < n and _less(ht, hlo, hhi, c + 1, c):
+                c += 1
+            if _less(ht, hlo, hhi, c, p):
+                _swap(ht, ha, hb, hk, hca, hcb, hlo, hhi, c, p)
+                p = c
+            else:
+                break
