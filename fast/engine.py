@@ -72,8 +72,7 @@ class FastEngine:
         self.tmin = np.full(N, math.inf)
         cap = 8 * N + 64
         self.H = np.zeros(1, i64)
-        self.heap = [np.zeros(cap), np.zeros(cap, i64), np.zeros(cap, i64), np.zeros(cap, np.int8),
-                     np.zeros(cap, i64), np.zeros(cap, i64), np.zeros(cap, i64), np.zeros(cap, i64)]
+        self.heap = [np.zeros(cap), np.zeros(cap, i64), np.zeros(cap, i64), np.zeros(cap, i64)]
         self.cnt = np.zeros(K.N_COUNTERS, i64)
         self.ncoll = np.zeros(1, i64)
         self.now = np.zeros(1)

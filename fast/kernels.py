@@ -136,61 +136,84 @@ def sum_fourth_soa(v):
 
 
 # ------------------------------------------------------------------------------- heap --
-@njit(**_JIT)
-def _less(ht, hlo, hhi, p, q):
-    if ht[p] != ht[q]:
-        return ht[p] < ht[q]
-    if hlo[p] != hlo[q]:
-        return hlo[p] < hlo[q]
-    return hhi[p] < hhi[q]
+# An entry is four 8-byte words: the time; the ordering key ((lo * (N + 1) + hi) << 2 | kind),
+# which breaks ties of time as the reference does (lower, then higher particle index); the
+# particles (a << 32 | b, b a partner or a crossing code); their collision counters at
+# prediction (ca << 32 | cb, 32 bits each).  Sifting moves a hole instead of swapping.
+MASK32 = (1 << 32) - 1
 
 
 @njit(**_JIT)
-def _swap(ht, ha, hb, hk, hca, hcb, hlo, hhi, p, q):
-    ht[p], ht[q] = ht[q], ht[p]
-    ha[p], ha[q] = ha[q], ha[p]
-    hb[p], hb[q] = hb[q], hb[p]
-    hk[p], hk[q] = hk[q], hk[p]
-    hca[p], hca[q] = hca[q], hca[p]
-    hcb[p], hcb[q] = hcb[q], hcb[p]
-    hlo[p], hlo[q] = hlo[q], hlo[p]
-    hhi[p], hhi[q] = hhi[q], hhi[p]
-
-
-@njit(**_JIT)
-def heap_push(H, ht, ha, hb, hk, hca, hcb, hlo, hhi, t, a, b, kind, ca, cb, lo, hi):
+def heap_push(H, ht, hkey, hab, hc, t, key, ab, c):
     n = H[0]
-    ht[n], ha[n], hb[n], hk[n], hca[n], hcb[n], hlo[n], hhi[n] = t, a, b, kind, ca, cb, lo, hi
     H[0] = n + 1
     while n > 0:
         p = (n - 1) >> 1
-        if _less(ht, hlo, hhi, n, p):
-            _swap(ht, ha, hb, hk, hca, hcb, hlo, hhi, n, p)
+        if t < ht[p] or (t == ht[p] and key < hkey[p]):
+            ht[n] = ht[p]
+            hkey[n] = hkey[p]
+            hab[n] = hab[p]
+            hc[n] = hc[p]
             n = p
         else:
             break
+    ht[n] = t
+    hkey[n] = key
+    hab[n] = ab
+    hc[n] = c
 
 
 @njit(**_JIT)
-def heap_pop(H, ht, ha, hb, hk, hca, hcb, hlo, hhi):
+def _sift_down(n, p, ht, hkey, hab, hc, t, key, ab, c):
+    while True:
+        ch = 2 * p + 1
+        if ch >= n:
+            break
+        if ch + 1 < n and (ht[ch + 1] < ht[ch] or (ht[ch + 1] == ht[ch] and hkey[ch + 1] < hkey[ch])):
+            ch += 1
+        if ht[ch] < t or (ht[ch] == t and hkey[ch] < key):
+            ht[p] = ht[ch]
+            hkey[p] = hkey[ch]
+            hab[p] = hab[ch]
+            hc[p] = hc[ch]
+            p = ch
+        else:
+            break
+    ht[p] = t
+    hkey[p] = key
+    hab[p] = ab
+    hc[p] = c
+
+
+@njit(**_JIT)
+def heap_pop(H, ht, hkey, hab, hc):
     """Remove the top entry (the caller has read it)."""
     n = H[0] - 1
     H[0] = n
-    if n == 0:
-        return
-    _swap(ht, ha, hb, hk, hca, hcb, hlo, hhi, 0, n)
-    p = 0
-    while True:
-        c = 2 * p + 1
-        if c >= n:
-            break
-        if c + 1 < n and _less(ht, hlo, hhi, c + 1, c):
-            c += 1
-        if _less(ht, hlo, hhi, c, p):
-            _swap(ht, ha, hb, hk, hca, hcb, hlo, hhi, c, p)
-            p = c
-        else:
-            break
+    if n > 0:
+        _sift_down(n, 0, ht, hkey, hab, hc, ht[n], hkey[n], hab[n], hc[n])
+
+
+@njit(**_JIT)
+def pack_key(lo, hi, kind, N):
+    return ((lo * (N + 1) + hi) << 2) | kind
+
+
+@njit(**_JIT)
+def heap_compact(H, ht, hkey, hab, hc, ev):
+    """Drop the entries whose own particle has collided since (they can never act; an entry
+    whose partner changed must stay: it triggers a re-prediction), then restore the heap."""
+    n = 0
+    for p in range(H[0]):
+        if (hc[p] >> 32) == (ev[hab[p] >> 32] & MASK32):
+            ht[n] = ht[p]
+            hkey[n] = hkey[p]
+            hab[n] = hab[p]
+            hc[n] = hc[p]
+            n += 1
+    H[0] = n
+    for start in range((n - 2) // 2, -1, -1):
+        _sift_down(n, start, ht, hkey, hab, hc, ht[start], hkey[start], hab[start], hc[start])
 
 
 # ----------------------------------------------------------------------------- kernels --
@@ -326,7 +349,7 @@ def build(D: int, rotation: bool, tc_model: bool, allpairs: bool):
 
     @njit(**_JIT)
     def predict(i, now, slab_dim, slab_sign, full, with_crossing, x, v, clock, partner, img,
-                cell, head, nxt, nside, w, L, N, ev, tmin, H, ht, ha, hb, hk, hca, hcb, hlo, hhi,
+                cell, head, nxt, nside, w, L, N, ev, tmin, H, ht, hkey, hab, hc,
                 cnt):
         """Push i's earliest pair event (after a full scan, or when a slab scan beats tmin[i])
         and, if asked (after a collision, at the start), its next cell crossing."""
@@ -335,7 +358,8 @@ def build(D: int, rotation: bool, tc_model: bool, allpairs: bool):
         if j >= 0 and (full or t < tmin[i]):
             lo = i if i < j else j
             hi = j if i < j else i
-            heap_push(H, ht, ha, hb, hk, hca, hcb, hlo, hhi, t, i, j, kind, ev[i], ev[j], lo, hi)
+            heap_push(H, ht, hkey, hab, hc, t, pack_key(lo, hi, kind, N), (i << 32) | j,
+                      ((ev[i] & MASK32) << 32) | (ev[j] & MASK32))
             tmin[i] = t
             cnt[C_PUSH] += 1
         elif full:
@@ -343,8 +367,8 @@ def build(D: int, rotation: bool, tc_model: bool, allpairs: bool):
         if with_crossing and not ALL:
             tc_, code = crossing(i, now, x, v, clock, img, cell, w, L)
             if code >= 0:
-                heap_push(H, ht, ha, hb, hk, hca, hcb, hlo, hhi, tc_, i, code, KIND_CROSSING,
-                          ev[i], 0, N + i, 0)
+                heap_push(H, ht, hkey, hab, hc, tc_, pack_key(N + i, 0, KIND_CROSSING, N),
+                          (i << 32) | code, (ev[i] & MASK32) << 32)
                 cnt[C_PUSH] += 1
 
     @njit(**_JIT)
@@ -450,8 +474,7 @@ def build(D: int, rotation: bool, tc_model: bool, allpairs: bool):
 
     @njit(**_JIT)
     def run_events(t_limit, max_coll, now, x, v, spin, clock, partner, last, img, cell, head,
-                   nxt, prv, nside, w, L, coef, tc, ev, tmin, H, ht, ha, hb, hk, hca, hcb, hlo,
-                   hhi, cnt, log_i, log_j, log_t, ncoll, t_last_coll):
+                   nxt, prv, nside, w, L, coef, tc, ev, tmin, H, ht, hkey, hab, hc, cnt, log_i, log_j, log_t, ncoll, t_last_coll):
         """Carry out events with time < t_limit until ncoll[0] reaches max_coll.
         now[0]: time of the last event; t_last_coll[0]: of the last collision."""
         N = x.shape[1]
@@ -464,13 +487,13 @@ def build(D: int, rotation: bool, tc_model: bool, allpairs: bool):
             t = ht[0]
             if not (t < t_limit):
                 return REACHED_TIME
-            a = ha[0]
-            b = hb[0]
-            kind = hk[0]
-            ca = hca[0]
-            cb = hcb[0]
-            heap_pop(H, ht, ha, hb, hk, hca, hcb, hlo, hhi)
-            if ca != ev[a]:
+            a = hab[0] >> 32
+            b = hab[0] & MASK32
+            kind = hkey[0] & 3
+            ca = hc[0] >> 32
+            cb = hc[0] & MASK32
+            heap_pop(H, ht, hkey, hab, hc)
+            if ca != (ev[a] & MASK32):
                 cnt[C_STALE] += 1
                 continue
             if kind == KIND_CROSSING:
@@ -478,13 +501,13 @@ def build(D: int, rotation: bool, tc_model: bool, allpairs: bool):
                 now[0] = t
                 sd, ss = move_cell(a, b, img, cell, head, nxt, prv, nside)
                 predict(a, t, sd, ss, False, False, x, v, clock, partner, img, cell, head, nxt,
-                        nside, w, L, N, ev, tmin, H, ht, ha, hb, hk, hca, hcb, hlo, hhi, cnt)
+                        nside, w, L, N, ev, tmin, H, ht, hkey, hab, hc, cnt)
                 tcr, code = crossing(a, t, x, v, clock, img, cell, w, L)
                 if code >= 0:
-                    heap_push(H, ht, ha, hb, hk, hca, hcb, hlo, hhi, tcr, a, code,
-                              KIND_CROSSING, ev[a], 0, N + a, 0)
+                    heap_push(H, ht, hkey, hab, hc, tcr, pack_key(N + a, 0, KIND_CROSSING, N),
+                              (a << 32) | code, (ev[a] & MASK32) << 32)
                 continue
-            if cb != ev[b] or kind == KIND_HORIZON:
+            if cb != (ev[b] & MASK32) or kind == KIND_HORIZON:
                 # the partner changed since (or the horizon is reached): predict a again
                 if kind == KIND_HORIZON:
                     cnt[C_HORIZON] += 1
@@ -493,8 +516,7 @@ def build(D: int, rotation: bool, tc_model: bool, allpairs: bool):
                     cnt[C_RESCAN] += 1
                 tmin[a] = INF
                 predict(a, now[0] if now[0] > t else t, -1, 0, True, False, x, v, clock, partner,
-                        img, cell, head, nxt, nside, w, L, N, ev, tmin, H, ht, ha, hb, hk, hca,
-                        hcb, hlo, hhi, cnt)
+                        img, cell, head, nxt, nside, w, L, N, ev, tmin, H, ht, hkey, hab, hc, cnt)
                 continue
             # a collision
             if t < t_last_coll[0]:
@@ -513,47 +535,21 @@ def build(D: int, rotation: bool, tc_model: bool, allpairs: bool):
             ncoll[0] = k + 1
             cnt[C_COLL] += 1
             predict(a, t, -1, 0, True, True, x, v, clock, partner, img, cell, head, nxt, nside, w,
-                    L, N, ev, tmin, H, ht, ha, hb, hk, hca, hcb, hlo, hhi, cnt)
+                    L, N, ev, tmin, H, ht, hkey, hab, hc, cnt)
             predict(b, t, -1, 0, True, True, x, v, clock, partner, img, cell, head, nxt, nside, w,
-                    L, N, ev, tmin, H, ht, ha, hb, hk, hca, hcb, hlo, hhi, cnt)
+                    L, N, ev, tmin, H, ht, hkey, hab, hc, cnt)
             if ncoll[0] >= max_coll:
                 return REACHED_COLLISIONS
 
     @njit(**_JIT)
     def predict_all(now, x, v, clock, partner, img, cell, head, nxt, nside, w, L, ev, tmin,
-                    H, ht, ha, hb, hk, hca, hcb, hlo, hhi, cnt):
+                    H, ht, hkey, hab, hc, cnt):
         N = x.shape[1]
         H[0] = 0
         for i in range(N):
             predict(i, now, -1, 0, True, True, x, v, clock, partner, img, cell, head, nxt, nside,
-                    w, L, N, ev, tmin, H, ht, ha, hb, hk, hca, hcb, hlo, hhi, cnt)
+                    w, L, N, ev, tmin, H, ht, hkey, hab, hc, cnt)
 
     kern = (run_events, predict_all)
     _CACHE[key] = kern
     return kern
-
-
-@njit(**_JIT)
-def heap_compact(H, ht, ha, hb, hk, hca, hcb, hlo, hhi, ev):
-    """Drop the entries whose own particle has collided since (they can never act; an entry
-    whose partner changed must stay: it triggers a re-prediction), then restore the heap."""
-    n = 0
-    for p in range(H[0]):
-        if hca[p] == ev[ha[p]]:
-            ht[n], ha[n], hb[n], hk[n], hca[n], hcb[n], hlo[n], hhi[n] = \
-                ht[p], ha[p], hb[p], hk[p], hca[p], hcb[p], hlo[p], hhi[p]
-            n += 1
-    H[0] = n
-    for start in range((n - 2) // 2, -1, -1):
-        p = start
-        while True:
-            c = 2 * p + 1
-            if c >= n:
-                break
-            if c + 1 < n and _less(ht, hlo, hhi, c + 1, c):
-                c += 1
-            if _less(ht, hlo, hhi, c, p):
-                _swap(ht, ha, hb, hk, hca, hcb, hlo, hhi, c, p)
-                p = c
-            else:
-                break

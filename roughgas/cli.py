@@ -79,7 +79,9 @@ def cmd_run(args) -> int:
         m = traj.metadata
         dev = theory_deviation(traj)
         last = traj.samples.iloc[-1]
-        print(f"{m['counters']['collisions']} collisions in {m['wall_seconds']:.2f} s "
+        timing = (f"{m['run_seconds']:.2f} s run + {m['compile_seconds']:.2f} s compile"
+                  if "run_seconds" in m else f"{m['wall_seconds']:.2f} s")
+        print(f"{m['counters']['collisions']} collisions in {timing} "
               f"(stopped by {m['stopped_by']}); last sample: tau = {last['tau']:.4g}, "
               f"T = {last['T']:.4g}, R = {last['R']:.4g}")
         if dev:
@@ -145,6 +147,18 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--T0", type=float, default=1.0)
     t.add_argument("--R0", type=float, default=0.0)
     t.set_defaults(func=cmd_theory)
+
+    b = sub.add_parser("bench", help="collisions per second on fixed work (one JSON line per case)")
+    b.add_argument("--engine", choices=ENGINES, default="fast")
+    b.add_argument("--dim", type=int, choices=(2, 3))
+    b.add_argument("--particles", type=int)
+    b.add_argument("--volume-fraction", type=float, default=0.25)
+    b.add_argument("--restitution", type=float, default=1.0)
+    b.add_argument("--tangential-restitution", type=float, default=-1.0)
+    b.add_argument("--collisions", type=int)
+    b.add_argument("--repeat", type=int, default=1, help="runs per case; the median is reported")
+    b.add_argument("--json", action="store_true", help="print only the JSON lines")
+    b.set_defaults(func=lambda a: __import__("roughgas.bench", fromlist=["main"]).main(a))
 
     s = sub.add_parser("scene", help="validate a scene and show it with its derived effects")
     s.add_argument("scene")

@@ -16,7 +16,7 @@ def valid_scenes(draw):
     dim = draw(st.sampled_from([2, 3]))
     N = draw(st.integers(2, 5000))
     # a density the lattice can hold at this N, and a box longer than 2 diameters
-    rho = draw(st.floats(1e-4, 0.3 if dim == 2 else 0.2))
+    rho = draw(st.floats(1e-4, min(0.3, 0.99 * max_volume_fraction(dim, N))))
     d = dict(dimension=dim, particles=N, volume_fraction=rho,
              restitution=draw(st.floats(0, 1)), tangential_restitution=draw(st.floats(-1, 1)),
              inertia=draw(st.floats(0.01, 1)), contact_time=draw(st.floats(0, 1e3)),
