@@ -39,7 +39,7 @@ def _source_fingerprint() -> str:
     and closure values but not the functions it calls in other files, so a change to
     reference/physics.py would otherwise load stale machine code (seen here)."""
     h = hashlib.sha256()
-    for f in (Path(__file__), Path(P.__file__)):
+    for f in (Path(__file__), Path(__file__).with_name("_variant.py"), Path(P.__file__)):
         h.update(f.read_bytes())
     h.update(numba.__version__.encode())
     h.update(os.environ.get("ROUGHGAS_BOUNDSCHECK", "0").encode())
@@ -113,14 +113,6 @@ def sum_squares_soa(a):
     for i in range(a.shape[1]):
         for d in range(a.shape[0]):
             s += a[d, i] * a[d, i]
-    return s
-
-
-@njit(**_JIT)
-def sum_squares_1d(a):
-    s = 0.0
-    for i in range(a.shape[0]):
-        s += a[i] * a[i]
     return s
 
 
@@ -227,329 +219,24 @@ def build(D: int, rotation: bool, tc_model: bool, allpairs: bool):
     if key in _CACHE:
         return _CACHE[key]
     THREE_D = D == 3
-    ROT = rotation
-    TC = tc_model
-    ALL = allpairs
-
-    @njit(**_JIT)
-    def pair_time(i, j, kx, ky, kz, x, v, clock, partner, L):
-        skip = partner[i] == j and partner[j] == i
-        if THREE_D:
-            return contact_time_3d(x[0, i], x[1, i], x[2, i], v[0, i], v[1, i], v[2, i], clock[i],
-                                   x[0, j], x[1, j], x[2, j], v[0, j], v[1, j], v[2, j], clock[j],
-                                   kx * L, ky * L, kz * L, skip)
-        return contact_time_2d(x[0, i], x[1, i], v[0, i], v[1, i], clock[i],
-                               x[0, j], x[1, j], v[0, j], v[1, j], clock[j], kx * L, ky * L, skip)
-
-    @njit(**_JIT)
-    def scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head, nxt,
-             nside, L, N):
-        """Earliest event of particle i: (time, partner, kind).  slab_dim < 0: all neighbour
-        cells; otherwise only the cells on side slab_sign of dimension slab_dim (a crossing)."""
-        tbest = INF
-        jbest = -1
-        kbest = KIND_COLLISION
-        if ALL:
-            for j in range(N):
-                if j == i:
-                    continue
-                kxf = image_count((x[0, i] + v[0, i] * (now - clock[i])) -
-                                  (x[0, j] + v[0, j] * (now - clock[j])), L)
-                kyf = image_count((x[1, i] + v[1, i] * (now - clock[i])) -
-                                  (x[1, j] + v[1, j] * (now - clock[j])), L)
-                kzf = 0.0
-                if THREE_D:
-                    kzf = image_count((x[2, i] + v[2, i] * (now - clock[i])) -
-                                      (x[2, j] + v[2, j] * (now - clock[j])), L)
-                t = pair_time(i, j, kxf, kyf, kzf, x, v, clock, partner, L)
-                dvx = v[0, i] - v[0, j]
-                dvy = v[1, i] - v[1, j]
-                dv2 = dvx * dvx + dvy * dvy
-                if THREE_D:
-                    dvz = v[2, i] - v[2, j]
-                    dv2 = dv2 + dvz * dvz
-                h = now + (0.5 * L - 1.0) / math.sqrt(dv2) if dv2 > 0.0 else INF
-                kind = KIND_COLLISION
-                if not (t <= h):
-                    t = h
-                    kind = KIND_HORIZON
-                if t < tbest or (t == tbest and j < jbest):
-                    tbest, jbest, kbest = t, j, kind
-            return tbest, jbest, kbest
-        cx = cell[0, i]
-        cy = cell[1, i]
-        cz = cell[2, i] if THREE_D else 0
-        zr = 1 if THREE_D else 0
-        for ox in range(-1, 2):
-            if slab_dim == 0 and ox != slab_sign:
-                continue
-            nx = cx + ox
-            wx = 0
-            if nx < 0:
-                nx += nside
-                wx = 1
-            elif nx >= nside:
-                nx -= nside
-                wx = -1
-            for oy in range(-1, 2):
-                if slab_dim == 1 and oy != slab_sign:
-                    continue
-                ny = cy + oy
-                wy = 0
-                if ny < 0:
-                    ny += nside
-                    wy = 1
-                elif ny >= nside:
-                    ny -= nside
-                    wy = -1
-                for oz in range(-zr, zr + 1):
-                    if slab_dim == 2 and oz != slab_sign:
-                        continue
-                    nz = cz + oz
-                    wz = 0
-                    if nz < 0:
-                        nz += nside
-                        wz = 1
-                    elif nz >= nside:
-                        nz -= nside
-                        wz = -1
-                    c = (nz * nside + ny) * nside + nx if THREE_D else ny * nside + nx
-                    j = head[c]
-                    while j >= 0:
-                        if j != i:
-                            kx = float(img[0, j] - img[0, i] + wx)
-                            ky = float(img[1, j] - img[1, i] + wy)
-                            kz = float(img[2, j] - img[2, i] + wz) if THREE_D else 0.0
-                            t = pair_time(i, j, kx, ky, kz, x, v, clock, partner, L)
-                            if t < tbest or (t == tbest and j < jbest):
-                                tbest, jbest = t, j
-                        j = nxt[j]
-        return tbest, jbest, kbest
-
-    @njit(**_JIT)
-    def crossing(i, now, x, v, clock, img, cell, w, L):
-        """Time and code (2 d + (v > 0)) of particle i leaving its cell."""
-        tbest = INF
-        code = -1
-        for d in range(D):
-            vd = v[d, i]
-            if vd > 0.0:
-                t = clock[i] + ((cell[d, i] + 1) * w + img[d, i] * L - x[d, i]) / vd
-                c = 2 * d + 1
-            elif vd < 0.0:
-                t = clock[i] + (cell[d, i] * w + img[d, i] * L - x[d, i]) / vd
-                c = 2 * d
-            else:
-                continue
-            if t < tbest:
-                tbest, code = t, c
-        if tbest < now:
-            tbest = now
-        return tbest, code
-
-    @njit(**_JIT)
-    def predict(i, now, slab_dim, slab_sign, full, with_crossing, x, v, clock, partner, img,
-                cell, head, nxt, nside, w, L, N, ev, tmin, H, ht, hkey, hab, hc,
-                cnt):
-        """Push i's earliest pair event (after a full scan, or when a slab scan beats tmin[i])
-        and, if asked (after a collision, at the start), its next cell crossing."""
-        t, j, kind = scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head,
-                          nxt, nside, L, N)
-        if j >= 0 and (full or t < tmin[i]):
-            lo = i if i < j else j
-            hi = j if i < j else i
-            heap_push(H, ht, hkey, hab, hc, t, pack_key(lo, hi, kind, N), (i << 32) | j,
-                      ((ev[i] & MASK32) << 32) | (ev[j] & MASK32))
-            tmin[i] = t
-            cnt[C_PUSH] += 1
-        elif full:
-            tmin[i] = INF
-        if with_crossing and not ALL:
-            tc_, code = crossing(i, now, x, v, clock, img, cell, w, L)
-            if code >= 0:
-                heap_push(H, ht, hkey, hab, hc, tc_, pack_key(N + i, 0, KIND_CROSSING, N),
-                          (i << 32) | code, (ev[i] & MASK32) << 32)
-                cnt[C_PUSH] += 1
-
-    @njit(**_JIT)
-    def collide_pair(i, j, t, x, v, spin, clock, partner, last, img, cell, w, L, coef, tc, cnt):
-        xi0 = advance(x[0, i], v[0, i], t - clock[i], L)
-        xi1 = advance(x[1, i], v[1, i], t - clock[i], L)
-        xj0 = advance(x[0, j], v[0, j], t - clock[j], L)
-        xj1 = advance(x[1, j], v[1, j], t - clock[j], L)
-        d0 = xi0 - xj0
-        d1 = xi1 - xj1
-        d0 = d0 + image_shift(d0, L)
-        d1 = d1 + image_shift(d1, L)
-        norm2 = d0 * d0 + d1 * d1
-        xi2 = 0.0
-        xj2 = 0.0
-        d2 = 0.0
-        if THREE_D:
-            xi2 = advance(x[2, i], v[2, i], t - clock[i], L)
-            xj2 = advance(x[2, j], v[2, j], t - clock[j], L)
-            d2 = xi2 - xj2
-            d2 = d2 + image_shift(d2, L)
-            norm2 = norm2 + d2 * d2
-        norm = math.sqrt(norm2)
-        n0 = d0 / norm
-        n1 = d1 / norm
-        n2 = d2 / norm
-        k = 0
-        if TC:
-            if last[i] > t - tc or last[j] > t - tc:
-                k = 1
-                cnt[C_TC] += 1
-        cn, eta, cw = coef[k, 0], coef[k, 1], coef[k, 2]
-        if THREE_D:
-            if ROT:
-                o = collide_3d(n0, n1, n2, v[0, i], v[1, i], v[2, i], v[0, j], v[1, j], v[2, j],
-                               spin[0, i], spin[1, i], spin[2, i], spin[0, j], spin[1, j],
-                               spin[2, j], cn, eta, cw, 0.5)
-                spin[0, i], spin[1, i], spin[2, i] = o[6], o[7], o[8]
-                spin[0, j], spin[1, j], spin[2, j] = o[9], o[10], o[11]
-                v[0, i], v[1, i], v[2, i], v[0, j], v[1, j], v[2, j] = o[0], o[1], o[2], o[3], o[4], o[5]
-            else:
-                o = collide_smooth_3d(n0, n1, n2, v[0, i], v[1, i], v[2, i],
-                                      v[0, j], v[1, j], v[2, j], cn)
-                v[0, i], v[1, i], v[2, i], v[0, j], v[1, j], v[2, j] = o[0], o[1], o[2], o[3], o[4], o[5]
-            x[2, i] = xi2
-            x[2, j] = xj2
-        else:
-            if ROT:
-                o2 = collide_2d(n0, n1, v[0, i], v[1, i], v[0, j], v[1, j], spin[0, i], spin[0, j],
-                                cn, eta, cw, 0.5)
-                v[0, i], v[1, i], v[0, j], v[1, j] = o2[0], o2[1], o2[2], o2[3]
-                spin[0, i], spin[0, j] = o2[4], o2[5]
-            else:
-                o3 = collide_smooth_2d(n0, n1, v[0, i], v[1, i], v[0, j], v[1, j], cn)
-                v[0, i], v[1, i], v[0, j], v[1, j] = o3[0], o3[1], o3[2], o3[3]
-        x[0, i] = xi0
-        x[1, i] = xi1
-        x[0, j] = xj0
-        x[1, j] = xj1
-        clock[i] = t
-        clock[j] = t
-        partner[i] = j
-        partner[j] = i
-        if TC:
-            last[i] = t
-            last[j] = t
-        if not ALL:
-            for p in (i, j):
-                for d in range(D):  # image counter consistent with the cell bookkeeping
-                    img[d, p] = int(math.floor((x[d, p] - (cell[d, p] + 0.5) * w) / L + 0.5))
-
-    @njit(**_JIT)
-    def move_cell(i, code, img, cell, head, nxt, prv, nside):
-        d = code >> 1
-        up = code & 1
-        c_old = (cell[2, i] * nside + cell[1, i]) * nside + cell[0, i] if THREE_D else \
-            cell[1, i] * nside + cell[0, i]
-        # unlink
-        if prv[i] >= 0:
-            nxt[prv[i]] = nxt[i]
-        else:
-            head[c_old] = nxt[i]
-        if nxt[i] >= 0:
-            prv[nxt[i]] = prv[i]
-        if up:
-            cell[d, i] += 1
-            if cell[d, i] >= nside:
-                cell[d, i] = 0
-                img[d, i] += 1
-        else:
-            cell[d, i] -= 1
-            if cell[d, i] < 0:
-                cell[d, i] = nside - 1
-                img[d, i] -= 1
-        c_new = (cell[2, i] * nside + cell[1, i]) * nside + cell[0, i] if THREE_D else \
-            cell[1, i] * nside + cell[0, i]
-        prv[i] = -1
-        nxt[i] = head[c_new]
-        if head[c_new] >= 0:
-            prv[head[c_new]] = i
-        head[c_new] = i
-        return d, 1 if up else -1
-
-    @njit(**_JIT)
-    def run_events(t_limit, max_coll, now, x, v, spin, clock, partner, last, img, cell, head,
-                   nxt, prv, nside, w, L, coef, tc, ev, tmin, H, ht, hkey, hab, hc, cnt, log_i, log_j, log_t, ncoll, t_last_coll):
-        """Carry out events with time < t_limit until ncoll[0] reaches max_coll.
-        now[0]: time of the last event; t_last_coll[0]: of the last collision."""
-        N = x.shape[1]
-        cap = ht.shape[0]
-        while True:
-            if H[0] == 0:
-                return NO_EVENTS
-            if H[0] + 2 * (D + 2) > cap:
-                return HEAP_FULL
-            t = ht[0]
-            if not (t < t_limit):
-                return REACHED_TIME
-            a = hab[0] >> 32
-            b = hab[0] & MASK32
-            kind = hkey[0] & 3
-            ca = hc[0] >> 32
-            cb = hc[0] & MASK32
-            heap_pop(H, ht, hkey, hab, hc)
-            if ca != (ev[a] & MASK32):
-                cnt[C_STALE] += 1
-                continue
-            if kind == KIND_CROSSING:
-                cnt[C_CROSS] += 1
-                now[0] = t
-                sd, ss = move_cell(a, b, img, cell, head, nxt, prv, nside)
-                predict(a, t, sd, ss, False, False, x, v, clock, partner, img, cell, head, nxt,
-                        nside, w, L, N, ev, tmin, H, ht, hkey, hab, hc, cnt)
-                tcr, code = crossing(a, t, x, v, clock, img, cell, w, L)
-                if code >= 0:
-                    heap_push(H, ht, hkey, hab, hc, tcr, pack_key(N + a, 0, KIND_CROSSING, N),
-                              (a << 32) | code, (ev[a] & MASK32) << 32)
-                continue
-            if cb != (ev[b] & MASK32) or kind == KIND_HORIZON:
-                # the partner changed since (or the horizon is reached): predict a again
-                if kind == KIND_HORIZON:
-                    cnt[C_HORIZON] += 1
-                    now[0] = t
-                else:
-                    cnt[C_RESCAN] += 1
-                tmin[a] = INF
-                predict(a, now[0] if now[0] > t else t, -1, 0, True, False, x, v, clock, partner,
-                        img, cell, head, nxt, nside, w, L, N, ev, tmin, H, ht, hkey, hab, hc, cnt)
-                continue
-            # a collision
-            if t < t_last_coll[0]:
-                t = t_last_coll[0]
-                cnt[C_CLAMP] += 1
-            collide_pair(a, b, t, x, v, spin, clock, partner, last, img, cell, w, L, coef, tc, cnt)
-            ev[a] += 1
-            ev[b] += 1
-            now[0] = t
-            t_last_coll[0] = t
-            k = ncoll[0]
-            if k < log_i.shape[0]:
-                log_i[k] = a if a < b else b
-                log_j[k] = b if a < b else a
-                log_t[k] = t
-            ncoll[0] = k + 1
-            cnt[C_COLL] += 1
-            predict(a, t, -1, 0, True, True, x, v, clock, partner, img, cell, head, nxt, nside, w,
-                    L, N, ev, tmin, H, ht, hkey, hab, hc, cnt)
-            predict(b, t, -1, 0, True, True, x, v, clock, partner, img, cell, head, nxt, nside, w,
-                    L, N, ev, tmin, H, ht, hkey, hab, hc, cnt)
-            if ncoll[0] >= max_coll:
-                return REACHED_COLLISIONS
-
-    @njit(**_JIT)
-    def predict_all(now, x, v, clock, partner, img, cell, head, nxt, nside, w, L, ev, tmin,
-                    H, ht, hkey, hab, hc, cnt):
-        N = x.shape[1]
-        H[0] = 0
-        for i in range(N):
-            predict(i, now, -1, 0, True, True, x, v, clock, partner, img, cell, head, nxt, nside,
-                    w, L, N, ev, tmin, H, ht, hkey, hab, hc, cnt)
-
-    kern = (run_events, predict_all)
+    flags = {"THREE_D": D == 3, "ROT": rotation, "TC": tc_model, "ALL": allpairs}
+    text = (Path(__file__).with_name("_variant.py")).read_text()
+    for name, value in flags.items():
+        text = text.replace(f"{name} = False  # @flag", f"{name} = {value}  # @flag", 1)
+    tag = "".join("1" if v else "0" for v in flags.values())
+    folder = Path(numba.config.CACHE_DIR or Path(__file__).parent / "__pycache__")
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"roughgas_variant_{tag}.py"
+    if not path.exists() or path.read_text() != text:
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    import importlib.util
+    import sys
+    spec = importlib.util.spec_from_file_location(f"roughgas_variant_{tag}", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    kern = (mod.run_events, mod.predict_all)
     _CACHE[key] = kern
     return kern

@@ -58,37 +58,103 @@ def theory_deviation(traj) -> dict:
     return out
 
 
+def _prepare_out(out: Path, force: bool):
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"output folder {out} is a file")
+    if out.exists() and any(out.iterdir()) and not force:
+        raise UsageError(f"output folder {out} exists and is not empty; use --force to overwrite")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".roughgas-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as e:
+        raise UsageError(f"cannot write to output folder {out}: {e.strerror or e}")
+
+
+def _summary(traj, out: Path):
+    m = traj.metadata
+    dev = theory_deviation(traj)
+    last = traj.samples.iloc[-1]
+    timing = (f"{m['run_seconds']:.2f} s run + {m['compile_seconds']:.2f} s compile"
+              if "run_seconds" in m else f"{m['wall_seconds']:.2f} s")
+    print(f"{m['counters']['collisions']} collisions in {timing} "
+          f"(stopped by {m['stopped_by']}); last sample: tau = {last['tau']:.4g}, "
+          f"T = {last['T']:.4g}, R = {last['R']:.4g}")
+    if dev:
+        print("largest relative deviation from the theory (Eqs. 15/21, exact solver) after "
+              "the first collision per particle: " + ", ".join(f"{k} {v:.3g}" for k, v in dev.items()))
+    print(f"wrote {out / 'energies.csv'} and {out / 'run.json'}")
+
+
+def _run_one(sc, out: Path, args, resume=None) -> int:
+    from .runner import CHECKPOINT, Interrupted, Runner
+    from .trajectory import write_atomic
+    if args.engine == "reference" and args.checkpoint_every:
+        raise UsageError("--checkpoint-every needs the fast engine (the reference engine is the "
+                         "specification, for short runs)")
+    if resume is None:
+        write_atomic(out / "scene.toml", sc.to_toml())
+    if args.engine == "reference":
+        traj = get_engine("reference")(sc)
+    else:
+        runner = Runner(sc, out, progress=(not args.quiet) and sys.stderr.isatty(),
+                        checkpoint_every=args.checkpoint_every)
+        try:
+            traj = runner.run(resume)
+        except Interrupted as e:
+            print(f"roughgas: {e}", file=sys.stderr)
+            return 130
+    traj.write(out)
+    (out / CHECKPOINT).unlink(missing_ok=True)
+    if not args.quiet:
+        _summary(traj, out)
+    return 0
+
+
 def cmd_run(args) -> int:
     path = Path(args.scene) if args.scene else default_scene_path()
     sc = load_scene(path, args.set)
     out = Path(args.out) if args.out else Path("out") / path.stem
-    if out.exists() and any(out.iterdir()) and not args.force:
-        raise UsageError(f"output folder {out} exists and is not empty; use --force to overwrite")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise UsageError(f"cannot create output folder {out}: {e.strerror}")
-    engine = get_engine(args.engine)
+    get_engine(args.engine)
+    _prepare_out(out, args.force)
     if not args.quiet:
         print(f"roughgas: {args.engine} engine, {sc.dimension}D, N = {sc.particles}, "
               f"volume fraction {sc.volume_fraction:g}, r = {sc.restitution:g}, "
-              f"beta = {sc.tangential_restitution:g}, seed {sc.seed}", file=sys.stderr)
-    traj = engine(sc)
-    traj.write(out)
+              f"beta = {sc.tangential_restitution:g}, seed {sc.seed}"
+              + (f", seeds {args.seeds}" if args.seeds else ""), file=sys.stderr)
+    if args.seeds:
+        from .ensemble import parse_seeds, run_ensemble
+        seeds = parse_seeds(args.seeds)
+        table = run_ensemble(sc, seeds, out, engine=args.engine, jobs=args.jobs,
+                             checkpoint_every=args.checkpoint_every)
+        if not args.quiet:
+            print(f"{len(seeds)} seeds; wrote {out / 'ensemble.csv'} ({len(table)} sample times) "
+                  f"and {out}/seed-<k>/")
+        return 0
+    return _run_one(sc, out, args)
+
+
+def cmd_resume(args) -> int:
+    from .runner import CheckpointError, load_checkpoint
+    out = Path(args.dir)
+    try:
+        ck = load_checkpoint(out)
+    except CheckpointError as e:
+        raise UsageError(str(e))
+    args.engine, args.checkpoint_every = "fast", args.checkpoint_every
+    return _run_one(ck["scene"], out, args, resume=ck)
+
+
+def cmd_sweep(args) -> int:
+    from .ensemble import load_sweep, run_sweep
+    spec = load_sweep(args.sweep)
+    out = Path(args.out or spec["out"] or (Path("out") / Path(args.sweep).stem))
+    out.mkdir(parents=True, exist_ok=True)
+    table = run_sweep(spec, out, jobs=args.jobs)
     if not args.quiet:
-        m = traj.metadata
-        dev = theory_deviation(traj)
-        last = traj.samples.iloc[-1]
-        timing = (f"{m['run_seconds']:.2f} s run + {m['compile_seconds']:.2f} s compile"
-                  if "run_seconds" in m else f"{m['wall_seconds']:.2f} s")
-        print(f"{m['counters']['collisions']} collisions in {timing} "
-              f"(stopped by {m['stopped_by']}); last sample: tau = {last['tau']:.4g}, "
-              f"T = {last['T']:.4g}, R = {last['R']:.4g}")
-        if dev:
-            print("largest relative deviation from the theory (Eqs. 15/21, exact solver) after "
-                  "the first collision per particle: "
-                  + ", ".join(f"{k} {v:.3g}" for k, v in dev.items()))
-        print(f"wrote {out / 'energies.csv'} and {out / 'run.json'}")
+        print(f"{len(spec['points'])} points x {len(spec['seeds'])} seeds; wrote {out / 'results.csv'} "
+              f"({len(table)} rows)")
     return 0
 
 
@@ -131,7 +197,24 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a scene field, e.g. --set restitution=0.6 --set stop.temperature=1e-4")
     r.add_argument("--quiet", action="store_true", help="print nothing on success")
     r.add_argument("--force", action="store_true", help="overwrite an existing output folder")
+    r.add_argument("--seeds", help="an ensemble: seeds like 1-16 or 1,3,5-8, run in parallel processes")
+    r.add_argument("--jobs", type=int, default=None, help="processes for --seeds (default: all cores)")
+    r.add_argument("--checkpoint-every", type=float, default=None, metavar="C",
+                   help="write DIR/checkpoint.npz every C collisions per particle")
     r.set_defaults(func=cmd_run)
+
+    rs = sub.add_parser("resume", help="continue an interrupted run from DIR/checkpoint.npz")
+    rs.add_argument("dir")
+    rs.add_argument("--quiet", action="store_true")
+    rs.add_argument("--checkpoint-every", type=float, default=None, metavar="C")
+    rs.set_defaults(func=cmd_resume)
+
+    sw = sub.add_parser("sweep", help="run a grid of scene fields with seeds; one tidy results.csv")
+    sw.add_argument("sweep", help="sweep TOML file")
+    sw.add_argument("--out")
+    sw.add_argument("--jobs", type=int, default=None)
+    sw.add_argument("--quiet", action="store_true")
+    sw.set_defaults(func=cmd_sweep)
 
     t = sub.add_parser("theory", help="solve Eqs. (15)/(21); prints CSV tau,T,R")
     t.add_argument("--dim", type=int, choices=(2, 3), required=True)
