@@ -149,6 +149,28 @@ class FastEngine:
             self.log = (np.zeros(self.log_capacity, np.int64), np.zeros(self.log_capacity, np.int64),
                         np.zeros(self.log_capacity))
 
+    def start_from(self, pos, vel, spin=None):
+        """Start at t = 0 from a given state (no equilibration, no quench), after checking it:
+        for hard cases and tests.  pos, vel: (N, D); spin: (N,) in 2D, (N, 3) in 3D."""
+        from reference.initial import check_state
+        check_state(self.L, pos, vel, spin)
+        self.tau_per_t = theory.tau_from_t(self.D, self.scene.volume_fraction, 1.0)
+        self.x[:] = np.asarray(pos, float).T
+        self.v[:] = np.asarray(vel, float).T
+        if self.effects.rotation:
+            s = np.zeros((self.N, 1 if self.D == 2 else 3)) if spin is None else np.asarray(spin, float)
+            self.spin = np.ascontiguousarray(s.reshape(self.N, -1).T)
+        if self.effects.contact_time_model:
+            self.last = np.full(self.N, -math.inf)
+        self.equilibration_collisions = 0
+        self.now[0] = 0.0
+        self.t_last[0] = 0.0
+        self.H[0] = 0
+        self._predict_all()
+        if self.log_capacity:
+            self.log = (np.zeros(self.log_capacity, np.int64), np.zeros(self.log_capacity, np.int64),
+                        np.zeros(self.log_capacity))
+
     def temperatures(self):
         T = K.sum_squares_soa(self.v) / (self.N * self.D)
         R = 0.0

@@ -279,6 +279,27 @@ class ReferenceEngine:
         self._predict_all(s)
         return s
 
+    def start_from(self, pos, vel, spin=None, log_events: bool = False) -> State:
+        """Start at t = 0 from a given state (no equilibration, no quench), after checking it."""
+        from .initial import check_state
+        check_state(self.L, pos, vel, spin)
+        sc = self.scene
+        self.tau_per_t = theory.tau_from_t(sc.dimension, sc.volume_fraction, 1.0)
+        N = self.N
+        sp = None
+        if self.effects.rotation:
+            sp = np.zeros(N) if self.D == 2 else np.zeros((N, 3))
+            if spin is not None:
+                sp[:] = np.asarray(spin, float).reshape(sp.shape)
+        s = State(time=0.0, pos=np.array(pos, float), vel=np.array(vel, float), spin=sp,
+                  clock=np.zeros(N), partner=np.full(N, -1, dtype=np.int64),
+                  last_collision=np.full(N, -INF) if self.effects.contact_time_model else None)
+        self.t_last_collision = 0.0
+        self.event_log = [] if log_events else None
+        self.state = s
+        self._predict_all(s)
+        return s
+
     def step(self) -> bool:
         """Carry out the next event of the cooling run; True if it was a collision."""
         s = self.state

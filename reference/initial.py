@@ -38,3 +38,33 @@ def initial_positions_velocities(scene: Scene):
     pos = lattice_positions(scene, rng)
     vel = maxwellian_velocities(scene, rng)
     return pos, vel
+
+
+class InvalidStateError(ValueError):
+    """A state no engine may start from (non-finite values, overlaps); names the particle."""
+
+
+def check_state(L: float, pos, vel, spin=None, overlap_tolerance: float = 1e-10):
+    """Refuse, before the first event, a state with non-finite positions, velocities or spins,
+    positions outside [0, L), or two particles closer than 1 - overlap_tolerance diameters."""
+    pos = np.asarray(pos, float)
+    vel = np.asarray(vel, float)
+    for name, a in (("position", pos), ("velocity", vel)) + ((("spin", np.asarray(spin, float)),)
+                                                            if spin is not None else ()):
+        bad = ~np.isfinite(a)
+        if bad.any():
+            i = int(np.argwhere(bad)[0][0])
+            raise InvalidStateError(f"particle {i} has a non-finite {name}: {a[i].tolist()}")
+    outside = (pos < 0) | (pos >= L)
+    if outside.any():
+        i = int(np.argwhere(outside)[0][0])
+        raise InvalidStateError(f"particle {i} lies outside the box [0, {L:.6g}): {pos[i].tolist()}")
+    from scipy.spatial import cKDTree
+    tree = cKDTree(pos, boxsize=L)
+    pairs = tree.query_pairs(1.0 - overlap_tolerance, output_type="ndarray")
+    if len(pairs):
+        i, j = (int(k) for k in pairs[0])
+        d = pos[i] - pos[j]
+        d -= L * np.floor(d / L + 0.5)
+        raise InvalidStateError(f"particles {i} and {j} overlap: distance {np.linalg.norm(d):.17g} "
+                                f"< 1 diameter ({len(pairs)} overlapping pairs)")

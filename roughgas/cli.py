@@ -13,6 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
+from reference.initial import InvalidStateError
+
+from .runner import InelasticCollapse
 from .scene import SceneError, load_scene
 
 ENGINES = ("fast", "reference")
@@ -185,6 +188,22 @@ def cmd_scene(args) -> int:
     return 0
 
 
+def cmd_hard_cases(args) -> int:
+    import pandas as pd
+    from verification.hard_cases import CASES, run_catalogue
+    names = args.case or None
+    for n in names or ():
+        if n not in CASES:
+            raise UsageError(f"unknown hard case {n!r}; known: {', '.join(CASES)}")
+    df = run_catalogue(args.full, names)
+    with pd.option_context("display.width", 200, "display.max_colwidth", 60):
+        print(df[["case", "measured", "tolerance", "passed", "seconds"]].to_string(index=False))
+    if not args.quiet:
+        for _, r in df.iterrows():
+            print(f"- {r.case}: {r.what}. {r.note}")
+    return 0 if bool(df["passed"].all()) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="roughgas", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -243,6 +262,12 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print only the JSON lines")
     b.set_defaults(func=lambda a: __import__("roughgas.bench", fromlist=["main"]).main(a))
 
+    h = sub.add_parser("hard-cases", help="run the hard-case catalogue; prints a table")
+    h.add_argument("--full", action="store_true", help="the full versions (minutes)")
+    h.add_argument("--case", action="append", help="run only this case (repeatable)")
+    h.add_argument("--quiet", action="store_true", help="only the table")
+    h.set_defaults(func=cmd_hard_cases)
+
     s = sub.add_parser("scene", help="validate a scene and show it with its derived effects")
     s.add_argument("scene")
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
@@ -254,9 +279,12 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (SceneError, UsageError) as e:
+    except (SceneError, UsageError, InvalidStateError) as e:
         print(f"roughgas: error: {e}", file=sys.stderr)
         return 2
+    except InelasticCollapse as e:
+        print(f"roughgas: {e}", file=sys.stderr)
+        return 3
     except KeyboardInterrupt:
         print("roughgas: interrupted", file=sys.stderr)
         return 130

@@ -40,6 +40,11 @@ class CheckpointError(Exception):
     """A checkpoint that cannot be resumed (corrupt, foreign, or for another scene)."""
 
 
+class InelasticCollapse(RuntimeError):
+    """The event rate diverges: a few particles collide ever faster (Sec. IV).  The message
+    names the particles and the rate; the t_c model (contact_time > 0) avoids it."""
+
+
 class Interrupted(Exception):
     """The run was interrupted (Ctrl-C); a checkpoint was written."""
 
@@ -106,6 +111,12 @@ class Runner:
         e.tau_per_t = theory.tau_from_t(self.scene.dimension, self.scene.volume_fraction, 1.0)
         e.compile_seconds = ck["meta"]["compile_seconds"]
         e.equilibration_collisions = ck["meta"]["equilibration_collisions"]
+        # the state must be valid before the first event: positions at a common time
+        from reference.initial import check_state
+        pos = e.x + e.v * (e.now[0] - e.clock)
+        pos -= e.L * np.floor(pos / e.L)
+        pos[pos >= e.L] -= e.L
+        check_state(e.L, pos.T, e.v.T, e.spin.T if e.spin.size else None)
 
     # ---- the run ------------------------------------------------------------------------------
     def run(self, resume: dict | None = None) -> Trajectory:
@@ -131,6 +142,8 @@ class Runner:
         chunk, stopped = 4096, "time"
         last_show, run0 = 0.0, _time.perf_counter()
         n0 = int(e.ncoll[0])
+        G = theory.time_scale(sc.dimension, sc.volume_fraction)
+        ev0, n_chunk0, t_chunk0 = e.ev.copy(), n0, float(e.now[0])
         try:
             while k < len(times):
                 target = min(max_coll, int(e.ncoll[0]) + chunk)
@@ -146,6 +159,9 @@ class Runner:
                         stopped = "collisions_per_particle"
                         break
                     chunk = int(min(max(1024, chunk * (0.25 / dt if dt > 0 else 2)), 1 << 22))
+                    if int(e.ncoll[0]) - n_chunk0 >= 1024:
+                        self._check_collapse(ev0, n_chunk0, t_chunk0, G)
+                        ev0, n_chunk0, t_chunk0 = e.ev.copy(), int(e.ncoll[0]), float(e.now[0])
                 else:
                     rows.append(e.sample(times[k]))
                     k += 1
@@ -183,6 +199,27 @@ class Runner:
                 **__import__("fast").engine._versions(), **_version_tag()}
         columns = list(BASE_COLUMNS) + list(sc.observables)
         return Trajectory(pd.DataFrame(rows, columns=columns), sc, meta)
+
+    def _check_collapse(self, ev0, n0, t0, G):
+        """Inelastic collapse: K collisions in less than 1e-6 of the time the Enskog rate at the
+        current temperature needs for them (2 K / (N nu_E), nu_E = G T^(1/2) / 2)."""
+        e = self.engine
+        K = int(e.ncoll[0]) - n0
+        dt = float(e.now[0]) - t0
+        T, _ = e.temperatures()
+        expected = 2.0 * K / (e.N * 0.5 * G * math.sqrt(T)) if T > 0 else math.inf
+        if dt < 1e-6 * expected:
+            d = e.ev - ev0
+            top = np.argsort(d)[::-1][:8]
+            top = [int(i) for i in top if d[i] > 0]
+            share = float(np.sum(d[top])) / (2 * K)
+            rate = K / dt if dt > 0 else math.inf
+            raise InelasticCollapse(
+                f"inelastic collapse: particles {', '.join(map(str, top))} took part in "
+                f"{100 * share:.0f}% of the last {K} collisions, which took {dt:.3g} time units "
+                f"at t = {float(e.now[0]):.6g} (event rate {rate:.3g} per unit time, "
+                f"{expected / dt if dt > 0 else math.inf:.3g} times the Enskog rate); "
+                f"the t_c model (scene field contact_time > 0) avoids it")
 
     @staticmethod
     def _main_thread() -> bool:
