@@ -204,6 +204,16 @@ def cmd_hard_cases(args) -> int:
     return 0 if bool(df["passed"].all()) else 1
 
 
+def cmd_report(args) -> int:
+    from verification.report import build_report
+    if args.scale == "paper":
+        print("roughgas: the paper scale runs the paper's N (up to 99856 disks and 68921 spheres): "
+              "expect about an hour or more on 2 cores", file=sys.stderr)
+    build_report(args.scale, args.out, log=(lambda m: None) if args.quiet else
+                 (lambda m: print(m, file=sys.stderr)), jobs=args.jobs)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="roughgas", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -261,6 +271,14 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--repeat", type=int, default=1, help="runs per case; the median is reported")
     b.add_argument("--json", action="store_true", help="print only the JSON lines")
     b.set_defaults(func=lambda a: __import__("roughgas.bench", fromlist=["main"]).main(a))
+
+    rp = sub.add_parser("report", help="the verification report (report.md, report.html, figures)")
+    rp.add_argument("--scale", choices=("quick", "paper", "smoke"), default="quick",
+                    help="quick (default, < 15 min on 2 cores), paper (the paper's N), smoke (a test)")
+    rp.add_argument("--out", default="report")
+    rp.add_argument("--jobs", type=int, default=None)
+    rp.add_argument("--quiet", action="store_true")
+    rp.set_defaults(func=cmd_report)
 
     h = sub.add_parser("hard-cases", help="run the hard-case catalogue; prints a table")
     h.add_argument("--full", action="store_true", help="the full versions (minutes)")
