@@ -25,6 +25,18 @@ D = 3 if THREE_D else 2
 
 
 @njit(**_JIT)
+def neighbour_cell(c, o, nside):
+    """Cell coordinate c + o folded into [0, nside), and the image count of the fold: +1 when the
+    neighbour lies across the lower boundary (its particles shifted by -L), -1 across the upper."""
+    n = c + o
+    if n < 0:
+        return n + nside, 1
+    if n >= nside:
+        return n - nside, -1
+    return n, 0
+
+
+@njit(**_JIT)
 def pair_time(i, j, kx, ky, kz, x, v, clock, partner, L):
     skip = partner[i] == j and partner[j] == i
     if THREE_D:
@@ -76,36 +88,15 @@ def scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head, nxt
     for ox in range(-1, 2):
         if slab_dim == 0 and ox != slab_sign:
             continue
-        nx = cx + ox
-        wx = 0
-        if nx < 0:
-            nx += nside
-            wx = 1
-        elif nx >= nside:
-            nx -= nside
-            wx = -1
+        nx, wx = neighbour_cell(cx, ox, nside)
         for oy in range(-1, 2):
             if slab_dim == 1 and oy != slab_sign:
                 continue
-            ny = cy + oy
-            wy = 0
-            if ny < 0:
-                ny += nside
-                wy = 1
-            elif ny >= nside:
-                ny -= nside
-                wy = -1
+            ny, wy = neighbour_cell(cy, oy, nside)
             for oz in range(-zr, zr + 1):
                 if slab_dim == 2 and oz != slab_sign:
                     continue
-                nz = cz + oz
-                wz = 0
-                if nz < 0:
-                    nz += nside
-                    wz = 1
-                elif nz >= nside:
-                    nz -= nside
-                    wz = -1
+                nz, wz = neighbour_cell(cz, oz, nside) if THREE_D else (0, 0)
                 c = (nz * nside + ny) * nside + nx if THREE_D else ny * nside + nx
                 j = head[c]
                 while j >= 0:

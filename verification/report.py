@@ -401,7 +401,8 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
     wp = _work_precision_theory(out, plt, S["wp_tolerances"], S["wp_repeats"])
     doc.image("fig/wp_theory.png", "(a) the theory: largest relative error of T and R against the exact "
               "solution up to tau = 1e6 against wall time (median of 3), for scipy's RK45, DOP853, LSODA, "
-              "Radau and heyoka at tolerances 1e-3 to 1e-15.")
+              "Radau and heyoka at tolerances 1e-3 to 1e-15 (heyoka's one-time JIT compilation, about a "
+              "second per tolerance, is cached and not counted).")
     doc.table(wp)
     sim = _work_precision_simulation(out, plt, S, jobs)
     doc.image("fig/wp_simulation.png", "(b) the simulation: RMS relative deviation of the ensemble T(tau) "
@@ -669,8 +670,9 @@ def _discussion(dev, gt, hc, wp, sim, tcw):
                f"but only to within {100 * rough['T_dev_early'].max():.1f}% for rough ones (beta > -0.9; per "
                f"system: {per}). The engines apply the collision rule exactly (the energy ledger test) "
                f"and the Monte Carlo over the rule reproduces A, B, C, so the difference is physics the "
-               f"homogeneous-cooling ansatz of Eq. (10) leaves out: for rough particles the velocity "
-               f"distribution is not a product of Maxwellians (translation and rotation become correlated).")
+               f"homogeneous-cooling ansatz of Eq. (10) leaves out (a product of uncorrelated Maxwellians): "
+               f"for rough particles translation and rotation become correlated, and the difference is "
+               f"largest in the dense small 2D system, where correlations beyond molecular chaos add to it.")
     large = dev[dev["system"].isin(["2d_large", "3d_dense"])]
     if len(large):
         dep = large["departs_at_A_tau"].dropna()
