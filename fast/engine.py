@@ -25,6 +25,8 @@ from . import kernels as K
 __all__ = ["FastEngine", "run"]
 
 A_RADIUS = 0.5
+#: target particles per cell (measured: roughgas bench; see README)
+CELL_OCCUPANCY = float(__import__("os").environ.get("ROUGHGAS_CELL_OCCUPANCY", "0.2"))
 COUNTER_NAMES = ["collisions", "cell_crossings", "repredictions", "stale_events",
                  "partner_rescans", "clamped_to_now", "elastic_by_contact_time", "heap_pushes"]
 
@@ -39,7 +41,12 @@ class FastEngine:
         N = self.N = scene.particles
         L = self.L = scene.box_length
         self.I = scene.q * A_RADIUS ** 2
-        self.nside = int(math.floor(L / (1.0 + 1e-9)))  # cells of side >= 1 diameter
+        # Cells of side >= 1 diameter holding about CELL_OCCUPANCY particles: in a dilute gas
+        # 1-diameter cells would make every free flight cross ~ (mean free path) cells.  The
+        # cell size changes only the scheduling, never an event (contact times are canonical).
+        n = N / L ** D
+        width = max(1.0 + 1e-9, (CELL_OCCUPANCY / n) ** (1.0 / D))
+        self.nside = int(math.floor(L / width))
         self.allpairs = self.nside < 3
         if self.allpairs:
             self.nside = 1

@@ -206,9 +206,6 @@ def cmd_hard_cases(args) -> int:
 
 def cmd_report(args) -> int:
     from verification.report import build_report
-    if args.scale == "paper":
-        print("roughgas: the paper scale runs the paper's N (up to 99856 disks and 68921 spheres): "
-              "expect about an hour or more on 2 cores", file=sys.stderr)
     build_report(args.scale, args.out, log=(lambda m: None) if args.quiet else
                  (lambda m: print(m, file=sys.stderr)), jobs=args.jobs)
     return 0

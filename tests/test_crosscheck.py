@@ -18,6 +18,8 @@ CASES = {
                               tangential_restitution=-1.0),
     "2d-rough-elastic": dict(dimension=2, particles=2, volume_fraction=0.25, restitution=1.0,
                              tangential_restitution=1.0),
+    "3d-dilute-large-cells": dict(dimension=3, particles=400, volume_fraction=0.004, restitution=0.95,
+                                  tangential_restitution=0.5),
     "2d-tc-model": dict(dimension=2, particles=200, volume_fraction=0.4, restitution=0.3,
                         tangential_restitution=0.0, contact_time=0.01),
     "3d-smooth-dissipative-tc": dict(dimension=3, particles=150, volume_fraction=0.25,

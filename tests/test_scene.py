@@ -67,15 +67,20 @@ def test_invalid_fields_are_refused_by_name(key, value, named):
         assert repr(shown)[:6] in str(e.value) or str(shown)[:6] in str(e.value)
 
 
-RANGES = {"restitution": (0.0, 1.0), "tangential_restitution": (-1.0, 1.0),
-          "volume_fraction": (1e-300, max_volume_fraction(3, 100)), "inertia": (1e-300, 1.0)}
+# valid ranges (lo, hi, lower bound open)
+RANGES = {"restitution": (0.0, 1.0, False), "tangential_restitution": (-1.0, 1.0, False),
+          "volume_fraction": (0.0, max_volume_fraction(3, 100), True), "inertia": (0.0, 1.0, True)}
+
+
+def _valid(x, lo, hi, lo_open):
+    return (lo < x if lo_open else lo <= x) and x <= hi
 
 
 @given(st.sampled_from(sorted(RANGES)), st.data())
 def test_random_invalid_values_never_load(key, data):
-    lo, hi = RANGES[key]
+    lo, hi, lo_open = RANGES[key]
     value = data.draw(st.one_of(
-        st.floats(allow_nan=True).filter(lambda x: math.isnan(x) or not (lo <= x <= hi)),
+        st.floats(allow_nan=True).filter(lambda x: math.isnan(x) or not _valid(x, lo, hi, lo_open)),
         st.text(max_size=5), st.booleans(), st.lists(st.floats(0, 1), max_size=2)))
     d = dict(dimension=3, particles=100, volume_fraction=0.1)
     d[key] = value

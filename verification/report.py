@@ -181,6 +181,47 @@ def _theory_curves(ax, dim, r, beta, a_grid, transform, color, label=True):
                 label=(f"theory ({solver})" if label else None))
 
 
+#: seconds per collision and per cell crossing of the fast engine on this 2-core machine, and
+#: per run (process start, kernel load, equilibration): measured with roughgas bench and the
+#: counters of the report's own runs; used only to say beforehand how long a report takes
+COST_COLLISION = {2: 3.3e-6, 3: 4.8e-6}
+COST_CROSSING = 0.6e-6
+COST_RUN = 0.4
+
+
+def planned_collisions(d: dict) -> float:
+    """Collisions a planned run will make: N c/2, with c = s/2 (2D) or 3s/4 (3D) collisions per
+    particle and s = int T^(1/2) dtau the collision clock of the theory up to the run's end."""
+    dim = d["dimension"]
+    tau_end = theory.tau_from_t(dim, d["volume_fraction"], d["stop"]["time"])
+    taus = np.concatenate(([0.0], np.logspace(-3, math.log10(max(tau_end, 1e-2)), 400)))
+    T = theory.solve(dim, d["restitution"], d["tangential_restitution"], taus, solver="exact")["T"].to_numpy()
+    s_end = float(np.trapezoid(np.sqrt(T), taus))
+    c = s_end / 2 if dim == 2 else 0.75 * s_end
+    return d["particles"] * (c + d.get("equilibration", 20)) / 2
+
+
+def planned_seconds(d: dict) -> float:
+    """Collisions plus cell crossings: a particle crosses D sqrt(2T/pi)/w cell faces per unit time
+    against G T^(1/2)/2 collisions, so each pair collision brings 2 D sqrt(2/pi)/(w G) crossings."""
+    from fast.engine import CELL_OCCUPANCY
+    dim = d["dimension"]
+    n = theory.number_density(dim, d["volume_fraction"])
+    w = max(1.0, (CELL_OCCUPANCY / n) ** (1.0 / dim))
+    G = theory.time_scale(dim, d["volume_fraction"])
+    coll = planned_collisions(d)
+    cross = coll * 2 * dim * math.sqrt(2 / math.pi) / (w * G)
+    return coll * COST_COLLISION[dim] + cross * COST_CROSSING + COST_RUN
+
+
+def planned_total(tasks) -> float:
+    return sum(planned_collisions(d) for d, *_ in tasks)
+
+
+def estimate_seconds(tasks, jobs=None) -> float:
+    return sum(planned_seconds(d) for d, *_ in tasks) / (jobs or os.cpu_count() or 1)
+
+
 def build_report(scale: str = "quick", out: str | Path = "report", log=print, jobs=None) -> Path:
     if scale not in SCALES:
         raise ValueError(f"scale must be one of {', '.join(SCALES)}, got {scale!r}")
@@ -207,7 +248,10 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
         plan[("fig9", r, -0.9, tc)] = _ensemble_tasks(out, "3d_medium_fig9", dimm, Nm, rhom, S["fig9_seeds"],
                                                       r, -0.9, S["a_tau_fig8"], tc=tc)
     tasks = [t for ts, _ in plan.values() for t in ts]
-    log(f"report ({scale}): {len(tasks)} simulation runs on {jobs or os.cpu_count()} processes ...")
+    est = estimate_seconds(tasks, jobs)
+    log(f"report ({scale}): {len(tasks)} simulation runs on {jobs or os.cpu_count()} processes; "
+        f"the theory's collision clock predicts {planned_total(tasks):.3g} "
+        f"collisions, about {est / 60:.0f} minutes for the ensembles (plus a few minutes for the rest)")
     t0 = time.perf_counter()
     run_tasks(tasks, jobs=jobs)
     timings["simulation ensembles"] = time.perf_counter() - t0
