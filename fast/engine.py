@@ -62,22 +62,22 @@ class FastEngine:
     # ---- state -------------------------------------------------------------------------------
     def _alloc(self):
         D, N = self.D, self.N
-        i64 = np.int64
+        i64, i32 = np.int64, np.int32  # indices and counters fit 32 bits (N < 2^31)
         self.x = np.zeros((D, N))
         self.v = np.zeros((D, N))
         ns = 1 if D == 2 else 3
-        self.spin = np.zeros((ns, 0))        # allocated at the quench, and only with rotation
+        self.spin = np.zeros((ns, 0))        # allocated at the start, and only with rotation
         self.clock = np.zeros(N)
-        self.partner = np.full(N, -1, i64)
+        self.partner = np.full(N, -1, i32)
         self.last = np.zeros(0)               # the t_c model's last collision times, if asked
-        self.img = np.zeros((D, N), i64)
-        self.cell = np.zeros((3, N), i64)
-        self.head = np.full(self.nside ** D, -1, i64)
-        self.nxt = np.full(N, -1, i64)
-        self.prv = np.full(N, -1, i64)
-        self.ev = np.zeros(N, i64)
+        self.img = np.zeros((D, N), i32)
+        self.cell = np.zeros((3, N), i32)
+        self.head = np.full(self.nside ** D, -1, i32)
+        self.nxt = np.full(N, -1, i32)
+        self.prv = np.full(N, -1, i32)
+        self.ev = np.zeros(N, i32)
         self.tmin = np.full(N, math.inf)
-        cap = 8 * N + 64
+        cap = 3 * N + 64  # live entries ~ 2 N (measured); grows on demand
         self.H = np.zeros(1, i64)
         self.heap = [np.zeros(cap), np.zeros(cap, i64), np.zeros(cap, i64), np.zeros(cap, i64)]
         self.cnt = np.zeros(K.N_COUNTERS, i64)
@@ -109,7 +109,7 @@ class FastEngine:
                 return st
             K.heap_compact(self.H, *self.heap, self.ev)
             cap = self.heap[0].shape[0]
-            if self.H[0] > cap // 2:
+            if self.H[0] > (3 * cap) // 4:
                 n = int(self.H[0])
                 self.heap = [np.concatenate([a[:n], np.zeros(cap, a.dtype)]) for a in self.heap]
 
@@ -177,6 +177,12 @@ class FastEngine:
         if self.log_capacity:
             self.log = (np.zeros(self.log_capacity, np.int64), np.zeros(self.log_capacity, np.int64),
                         np.zeros(self.log_capacity))
+
+    def state_nbytes(self) -> int:
+        """Bytes of every array of the state, the event heap at its current capacity included."""
+        names = ("x", "v", "spin", "clock", "partner", "last", "img", "cell", "head", "nxt", "prv",
+                 "ev", "tmin")
+        return sum(getattr(self, n).nbytes for n in names) + sum(a.nbytes for a in self.heap)
 
     def temperatures(self):
         T = K.sum_squares_soa(self.v) / (self.N * self.D)

@@ -5,7 +5,8 @@ equilibrated fluid is prepared first (not timed), then a fixed number of collisi
 One JSON line per case with the keys
 ``dimension, particles, volume_fraction, restitution, tangential_restitution, collisions,
 seconds, collisions_per_second, peak_rss_bytes, compile_seconds`` (plus ``engine``,
-``bytes_per_particle`` and the engine's event counters).  Timings are noisy: compare ratios
+``state_bytes_per_particle``, the bytes of every array of the engine's state, heap included,
+per particle, and the engine's event counters).  Timings are noisy: compare ratios
 measured in one run, and repeat (``--repeat``) to get a median.
 """
 from __future__ import annotations
@@ -35,7 +36,6 @@ def _case(engine, dim, N, rho, r, beta, collisions, queue):
     sc = scene_from_dict(dict(dimension=dim, particles=N, volume_fraction=rho, restitution=r,
                               tangential_restitution=beta, equilibration=10,
                               stop={"temperature": 1e-300, "collisions_per_particle": 1e300}))
-    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     if engine == "fast":
         import fast
         e = fast.FastEngine(sc)
@@ -47,6 +47,7 @@ def _case(engine, dim, N, rho, r, beta, collisions, queue):
         seconds = time.perf_counter() - t0
         done = int(e.ncoll[0])
         counters = dict(zip(fast.engine.COUNTER_NAMES, (int(c) for c in e.cnt)))
+        state_bytes = e.state_nbytes()
     else:
         import reference
         e = reference.ReferenceEngine(sc)
@@ -58,11 +59,12 @@ def _case(engine, dim, N, rho, r, beta, collisions, queue):
             done += e.step()
         seconds = time.perf_counter() - t0
         counters = dict(e.counters)
+        state_bytes = math.nan
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     queue.put(dict(engine=engine, dimension=dim, particles=N, volume_fraction=rho, restitution=r,
                    tangential_restitution=beta, collisions=done, seconds=seconds,
                    collisions_per_second=done / seconds, peak_rss_bytes=peak,
-                   bytes_per_particle=(peak - rss0) / N, compile_seconds=compile_s,
+                   state_bytes_per_particle=state_bytes / N, compile_seconds=compile_s,
                    counters=counters))
 
 
@@ -91,7 +93,7 @@ def main(args) -> int:
             best["repeats"] = args.repeat
         if args.json:
             best.pop("counters", None)
-            best.pop("bytes_per_particle", None)
+            best.pop("state_bytes_per_particle", None)
             best.pop("engine", None)
         print(json.dumps(best), flush=True)
         if not args.json:
