@@ -15,7 +15,7 @@ import numpy as np
 
 from reference.initial import InvalidStateError
 
-from .runner import InelasticCollapse
+from .runner import InelasticCollapse, Interrupted
 from .scene import SceneError, load_scene
 
 ENGINES = ("fast", "reference")
@@ -129,8 +129,13 @@ def cmd_run(args) -> int:
     if args.seeds:
         from .ensemble import parse_seeds, run_ensemble
         seeds = parse_seeds(args.seeds)
-        table = run_ensemble(sc, seeds, out, engine=args.engine, jobs=args.jobs,
-                             checkpoint_every=args.checkpoint_every)
+        try:
+            table = run_ensemble(sc, seeds, out, engine=args.engine, jobs=args.jobs,
+                                 checkpoint_every=args.checkpoint_every)
+        except (KeyboardInterrupt, Interrupted):
+            print("roughgas: interrupted; every unfinished seed left a checkpoint: rerun the same "
+                  "command with --force to finish them (finished seeds are kept)", file=sys.stderr)
+            return 130
         if not args.quiet:
             print(f"{len(seeds)} seeds; wrote {out / 'ensemble.csv'} ({len(table)} sample times) "
                   f"and {out}/seed-<k>/")
@@ -154,7 +159,12 @@ def cmd_sweep(args) -> int:
     spec = load_sweep(args.sweep)
     out = Path(args.out or spec["out"] or (Path("out") / Path(args.sweep).stem))
     out.mkdir(parents=True, exist_ok=True)
-    table = run_sweep(spec, out, jobs=args.jobs)
+    try:
+        table = run_sweep(spec, out, jobs=args.jobs)
+    except (KeyboardInterrupt, Interrupted):
+        print("roughgas: interrupted; rerun the same sweep to finish it (finished points are "
+              "skipped, interrupted ones resume from their checkpoints)", file=sys.stderr)
+        return 130
     if not args.quiet:
         print(f"{len(spec['points'])} points x {len(spec['seeds'])} seeds; wrote {out / 'results.csv'} "
               f"({len(table)} rows)")
