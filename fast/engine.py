@@ -12,13 +12,12 @@ import math
 import time as _time
 
 import numpy as np
-import pandas as pd
 
 import theory
 from reference.initial import initial_positions_velocities
 from reference.physics import collision_coefficients
 from roughgas.scene import Scene
-from roughgas.trajectory import BASE_COLUMNS, Trajectory
+from roughgas.trajectory import Trajectory
 
 from . import kernels as K
 
@@ -205,34 +204,10 @@ class FastEngine:
         return list(zip(self.log[0][:n].tolist(), self.log[1][:n].tolist(), self.log[2][:n].tolist()))
 
     def run(self) -> Trajectory:
-        wall0 = _time.perf_counter()
-        sc = self.scene
-        self.tau_per_t = theory.tau_from_t(sc.dimension, sc.volume_fraction, 1.0)
-        self.start()
-        run0 = _time.perf_counter()
-        max_coll = int(math.ceil(sc.stop.collisions_per_particle * self.N / 2.0))
-        rows, stopped = [], "time"
-        for t_s in sc.sample_times():
-            st = self._advance(t_s, max_coll, self.coef, sc.contact_time)
-            if st == K.REACHED_COLLISIONS:
-                stopped = "collisions_per_particle"
-                break
-            if st == K.NO_EVENTS:
-                raise RuntimeError("no further event: every pair recedes forever (check the scene)")
-            rows.append(self.sample(t_s))
-            if rows[-1][2] <= sc.stop.temperature:
-                stopped = "temperature"
-                break
-        run_seconds = _time.perf_counter() - run0
-        counters = dict(zip(COUNTER_NAMES, (int(c) for c in self.cnt)))
-        counters["equilibration_collisions"] = self.equilibration_collisions
-        meta = {"engine": self.name, "seed": sc.seed, "effects": self.effects.as_dict(),
-                "compiled_variant": self.variant, "stopped_by": stopped, "counters": counters,
-                "final_time": float(self.now[0]), "compile_seconds": self.compile_seconds,
-                "run_seconds": run_seconds, "wall_seconds": _time.perf_counter() - wall0,
-                **_versions()}
-        columns = list(BASE_COLUMNS) + list(sc.observables)
-        return Trajectory(pd.DataFrame(rows, columns=columns), sc, meta)
+        """Run the scene: the order of operations of :class:`roughgas.runner.Runner` (start, then
+        sample by sample in chunks of collisions, which change no event)."""
+        from roughgas.runner import Runner
+        return Runner(self.scene, engine=self).run()
 
 
 def _versions() -> dict:

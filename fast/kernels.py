@@ -28,7 +28,6 @@ import os
 from pathlib import Path
 
 import numba
-import numpy as np
 from numba import njit
 
 from reference import physics as P
@@ -218,7 +217,6 @@ def build(D: int, rotation: bool, tc_model: bool, allpairs: bool):
     key = (D, rotation, tc_model, allpairs)
     if key in _CACHE:
         return _CACHE[key]
-    THREE_D = D == 3
     flags = {"THREE_D": D == 3, "ROT": rotation, "TC": tc_model, "ALL": allpairs}
     text = (Path(__file__).with_name("_variant.py")).read_text()
     for name, value in flags.items():

@@ -27,7 +27,7 @@ import pandas as pd
 
 import theory
 from .scene import Scene, SceneError, scene_from_dict
-from .trajectory import BASE_COLUMNS, Trajectory, write_atomic
+from .trajectory import BASE_COLUMNS, Trajectory
 
 __all__ = ["Runner", "CheckpointError", "Interrupted", "load_checkpoint", "CHECKPOINT"]
 
@@ -68,13 +68,13 @@ class Runner:
     checkpoint if one is due, progress, Ctrl-C); take the sample; check the stop conditions."""
 
     def __init__(self, scene: Scene, out_dir: Path | None = None, progress: bool = False,
-                 checkpoint_every: float | None = None):
+                 checkpoint_every: float | None = None, engine=None):
         import fast
         self.scene = scene
         self.out = Path(out_dir) if out_dir is not None else None
         self.progress = progress
         self.checkpoint_every = checkpoint_every
-        self.engine = fast.FastEngine(scene)
+        self.engine = engine if engine is not None else fast.FastEngine(scene)
         self._interrupt = False
         self._interrupt_after = int(os.environ.get("ROUGHGAS_INTERRUPT_AFTER", "0") or 0)
 
