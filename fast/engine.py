@@ -210,16 +210,6 @@ class FastEngine:
         return Runner(self.scene, engine=self).run()
 
 
-def _versions() -> dict:
-    import platform
-
-    import numba
-    import numpy
-    import roughgas
-    return {"roughgas_version": roughgas.__version__, "numpy_version": numpy.__version__,
-            "numba_version": numba.__version__, "python_version": platform.python_version()}
-
-
 def run(scene: Scene, log_capacity: int = 0) -> Trajectory:
     """Run a scene with the fast engine."""
     return FastEngine(scene, log_capacity).run()

@@ -41,7 +41,7 @@ import pandas as pd
 
 import theory
 from roughgas.scene import Scene
-from roughgas.trajectory import BASE_COLUMNS, Trajectory
+from roughgas.trajectory import BASE_COLUMNS, Trajectory, versions
 
 from . import physics
 from .initial import initial_positions_velocities
@@ -355,17 +355,8 @@ class ReferenceEngine:
         meta = {"engine": self.name, "seed": sc.seed, "effects": self.effects.as_dict(),
                 "stopped_by": stopped, "counters": dict(self.counters),
                 "final_time": s.time, "wall_seconds": _time.perf_counter() - wall0,
-                **_versions()}
+                **versions()}
         return Trajectory(pd.DataFrame(rows, columns=columns), sc, meta)
-
-
-def _versions() -> dict:
-    import platform
-
-    import numpy
-    import roughgas
-    return {"roughgas_version": roughgas.__version__, "numpy_version": numpy.__version__,
-            "python_version": platform.python_version()}
 
 
 def run(scene: Scene, log_events: bool = False) -> Trajectory:

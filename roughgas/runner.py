@@ -27,7 +27,7 @@ import pandas as pd
 
 import theory
 from .scene import Scene, SceneError, scene_from_dict
-from .trajectory import BASE_COLUMNS, Trajectory
+from .trajectory import BASE_COLUMNS, Trajectory, versions
 
 __all__ = ["Runner", "CheckpointError", "Interrupted", "load_checkpoint", "CHECKPOINT"]
 
@@ -196,7 +196,7 @@ class Runner:
                 "final_time": float(e.now[0]), "compile_seconds": e.compile_seconds,
                 "run_seconds": run_seconds, "resumed": resume is not None,
                 "wall_seconds": wall_before + _time.perf_counter() - wall0,
-                **__import__("fast").engine._versions(), **_version_tag()}
+                **versions(), **_version_tag()}
         columns = list(BASE_COLUMNS) + list(sc.observables)
         return Trajectory(pd.DataFrame(rows, columns=columns), sc, meta)
 

@@ -11,10 +11,22 @@ import pandas as pd
 
 from .scene import Scene
 
-__all__ = ["Trajectory", "BASE_COLUMNS", "write_atomic"]
+__all__ = ["Trajectory", "BASE_COLUMNS", "write_atomic", "versions"]
 
 #: the columns of energies.csv, in this order, followed by the observables the scene asks for
 BASE_COLUMNS = ("t", "tau", "T", "R", "collisions_per_particle")
+
+
+def versions() -> dict:
+    """The versions a run's metadata records."""
+    import platform
+
+    import numba
+    import numpy
+
+    from . import __version__
+    return {"roughgas_version": __version__, "numpy_version": numpy.__version__,
+            "numba_version": numba.__version__, "python_version": platform.python_version()}
 
 
 def write_atomic(path: Path, text: str):
