@@ -24,7 +24,7 @@ D = 3 if THREE_D else 2
 
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def neighbour_cell(c, o, nside):
     """Cell coordinate c + o folded into [0, nside), and the image count of the fold: +1 when the
     neighbour lies across the lower boundary (its particles shifted by -L), -1 across the upper."""
@@ -36,7 +36,7 @@ def neighbour_cell(c, o, nside):
     return n, 0
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def pair_time(i, j, kx, ky, kz, x, v, clock, partner, L):
     skip = partner[i] == j and partner[j] == i
     if THREE_D:

@@ -52,7 +52,7 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
 
 # never fastmath: NaN checks and bit-for-bit agreement depend on it.  ROUGHGAS_BOUNDSCHECK=1
 # compiles every kernel with index checks (slow; for debugging and for one test).
-_JIT = dict(cache=True, boundscheck=bool(int(os.environ.get("ROUGHGAS_BOUNDSCHECK", "0"))))
+_JIT = dict(cache=True, _nrt=False, boundscheck=bool(int(os.environ.get("ROUGHGAS_BOUNDSCHECK", "0"))))
 
 collide_2d = njit(**_JIT)(P.collide_2d)
 collide_3d = njit(**_JIT)(P.collide_3d)
