@@ -9,12 +9,11 @@ import math
 
 from numba import njit
 
-from fast.kernels import (INF, KIND_COLLISION, KIND_CROSSING, KIND_HORIZON, MASK32, REACHED_TIME,
-                          REACHED_COLLISIONS, NO_EVENTS, HEAP_FULL, C_COLL, C_CROSS, C_HORIZON,
-                          C_STALE, C_RESCAN, C_CLAMP, C_TC, C_PUSH, _JIT, advance, collide_2d,
-                          collide_3d, collide_smooth_2d, collide_smooth_3d, contact_time_2d,
-                          contact_time_3d, heap_pop, heap_push, image_count, image_shift,
-                          pack_key)
+from fast.kernels import (INF, KIND_COLLISION, KIND_HORIZON, REACHED_TIME, REACHED_COLLISIONS,
+                          NO_EVENTS, C_COLL, C_CROSS, C_HORIZON, C_RESCAN, C_CLAMP, C_TC,
+                          C_UPDATE, _JIT, advance, collide_2d, collide_3d, collide_smooth_2d,
+                          collide_smooth_3d, contact_time_2d, contact_time_3d, image_count,
+                          image_shift, tree_build, tree_update)
 
 THREE_D = False  # @flag dimension == 3
 ROT = False  # @flag rotation
@@ -133,27 +132,22 @@ def crossing(i, now, x, v, clock, img, cell, w, L):
 
 @njit(**_JIT)
 def predict(i, now, slab_dim, slab_sign, full, with_crossing, x, v, clock, partner, img,
-            cell, head, nxt, nside, w, L, N, ev, tmin, H, ht, hkey, hab, hc,
-            cnt):
-    """Push i's earliest pair event (after a full scan, or when a slab scan beats tmin[i])
-    and, if asked (after a collision, at the start), its next cell crossing."""
+            cell, head, nxt, nside, w, L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross):
+    """Particle i's earliest pair event: after a full scan, the scan's result; after a slab
+    scan (a crossing), the slab's best if it comes before the one i has (same tie rule as the
+    scan: the lower partner index).  If asked (after a collision, at the start), also its next
+    cell crossing.  The caller updates the event tree."""
     t, j, kind = scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head,
                       nxt, nside, L, N)
-    if j >= 0 and (full or t < tmin[i]):
-        lo = i if i < j else j
-        hi = j if i < j else i
-        heap_push(H, ht, hkey, hab, hc, t, pack_key(lo, hi, kind, N), (i << 32) | j,
-                  ((ev[i] & MASK32) << 32) | (ev[j] & MASK32))
-        tmin[i] = t
-        cnt[C_PUSH] += 1
-    elif full:
-        tmin[i] = INF
+    if full or (j >= 0 and (t < tpair[i] or (t == tpair[i] and j < ppair[i]))):
+        tpair[i] = t
+        ppair[i] = j
+        kpair[i] = kind
+        cpair[i] = ev[j] if j >= 0 else 0
     if with_crossing and not ALL:
         tc_, code = crossing(i, now, x, v, clock, img, cell, w, L)
-        if code >= 0:
-            heap_push(H, ht, hkey, hab, hc, tc_, pack_key(N + i, 0, KIND_CROSSING, N),
-                      (i << 32) | code, (ev[i] & MASK32) << 32)
-            cnt[C_PUSH] += 1
+        tcross[i] = tc_
+        ccross[i] = code
 
 @njit(**_JIT)
 def collide_pair(i, j, t, x, v, spin, clock, partner, last, img, cell, w, L, coef, tc, cnt):
@@ -258,49 +252,41 @@ def move_cell(i, code, img, cell, head, nxt, prv, nside):
 
 @njit(**_JIT)
 def run_events(t_limit, max_coll, now, x, v, spin, clock, partner, last, img, cell, head,
-               nxt, prv, nside, w, L, coef, tc, ev, tmin, H, ht, hkey, hab, hc, cnt, log_i, log_j, log_t, ncoll, t_last_coll):
+               nxt, prv, nside, w, L, coef, tc, ev, tpair, ppair, cpair, kpair, tcross, ccross,
+               tt, tw, cnt, log_i, log_j, log_t, ncoll, t_last_coll):
     """Carry out events with time < t_limit until ncoll[0] reaches max_coll.
     now[0]: time of the last event; t_last_coll[0]: of the last collision."""
     N = x.shape[1]
-    cap = ht.shape[0]
     while True:
-        if H[0] == 0:
+        t = tt[1]
+        if t == INF:
             return NO_EVENTS
-        if H[0] + 2 * (D + 2) > cap:
-            return HEAP_FULL
-        t = ht[0]
         if not (t < t_limit):
             return REACHED_TIME
-        a = hab[0] >> 32
-        b = hab[0] & MASK32
-        kind = hkey[0] & 3
-        ca = hc[0] >> 32
-        cb = hc[0] & MASK32
-        heap_pop(H, ht, hkey, hab, hc)
-        if ca != (ev[a] & MASK32):
-            cnt[C_STALE] += 1
-            continue
-        if kind == KIND_CROSSING:
+        a = tw[1]
+        if not (tpair[a] <= tcross[a]):
+            # a cell crossing
             cnt[C_CROSS] += 1
             now[0] = t
-            sd, ss = move_cell(a, b, img, cell, head, nxt, prv, nside)
-            predict(a, t, sd, ss, False, False, x, v, clock, partner, img, cell, head, nxt,
-                    nside, w, L, N, ev, tmin, H, ht, hkey, hab, hc, cnt)
-            tcr, code = crossing(a, t, x, v, clock, img, cell, w, L)
-            if code >= 0:
-                heap_push(H, ht, hkey, hab, hc, tcr, pack_key(N + a, 0, KIND_CROSSING, N),
-                          (a << 32) | code, (ev[a] & MASK32) << 32)
+            sd, ss = move_cell(a, ccross[a], img, cell, head, nxt, prv, nside)
+            predict(a, t, sd, ss, False, True, x, v, clock, partner, img, cell, head, nxt,
+                    nside, w, L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
+            tree_update(a, tt, tw, tpair, ppair, kpair, tcross)
+            cnt[C_UPDATE] += 1
             continue
-        if cb != (ev[b] & MASK32) or kind == KIND_HORIZON:
-            # the partner changed since (or the horizon is reached): predict a again
-            if kind == KIND_HORIZON:
+        b = ppair[a]
+        if kpair[a] == KIND_HORIZON or cpair[a] != ev[b]:
+            # the horizon is reached (or the partner has collided since): predict a again
+            if kpair[a] == KIND_HORIZON:
                 cnt[C_HORIZON] += 1
                 now[0] = t
             else:
                 cnt[C_RESCAN] += 1
-            tmin[a] = INF
             predict(a, now[0] if now[0] > t else t, -1, 0, True, False, x, v, clock, partner,
-                    img, cell, head, nxt, nside, w, L, N, ev, tmin, H, ht, hkey, hab, hc, cnt)
+                    img, cell, head, nxt, nside, w, L, N, ev, tpair, ppair, cpair, kpair,
+                    tcross, ccross)
+            tree_update(a, tt, tw, tpair, ppair, kpair, tcross)
+            cnt[C_UPDATE] += 1
             continue
         # a collision
         if t < t_last_coll[0]:
@@ -319,18 +305,21 @@ def run_events(t_limit, max_coll, now, x, v, spin, clock, partner, last, img, ce
         ncoll[0] = k + 1
         cnt[C_COLL] += 1
         predict(a, t, -1, 0, True, True, x, v, clock, partner, img, cell, head, nxt, nside, w,
-                L, N, ev, tmin, H, ht, hkey, hab, hc, cnt)
+                L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
         predict(b, t, -1, 0, True, True, x, v, clock, partner, img, cell, head, nxt, nside, w,
-                L, N, ev, tmin, H, ht, hkey, hab, hc, cnt)
+                L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
+        tree_update(a, tt, tw, tpair, ppair, kpair, tcross)
+        tree_update(b, tt, tw, tpair, ppair, kpair, tcross)
+        cnt[C_UPDATE] += 2
         if ncoll[0] >= max_coll:
             return REACHED_COLLISIONS
 
+
 @njit(**_JIT)
-def predict_all(now, x, v, clock, partner, img, cell, head, nxt, nside, w, L, ev, tmin,
-                H, ht, hkey, hab, hc, cnt):
+def predict_all(now, x, v, clock, partner, img, cell, head, nxt, nside, w, L, ev, tpair,
+                ppair, cpair, kpair, tcross, ccross, tt, tw):
     N = x.shape[1]
-    H[0] = 0
     for i in range(N):
         predict(i, now, -1, 0, True, True, x, v, clock, partner, img, cell, head, nxt, nside,
-                w, L, N, ev, tmin, H, ht, hkey, hab, hc, cnt)
-
+                w, L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
+    tree_build(tt, tw, tpair, ppair, kpair, tcross)

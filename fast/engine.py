@@ -21,13 +21,17 @@ from roughgas.trajectory import Trajectory
 
 from . import kernels as K
 
-__all__ = ["FastEngine", "run"]
+__all__ = ["FastEngine", "run", "STATE_ARRAYS", "COUNTER_NAMES"]
 
 A_RADIUS = 0.5
 #: target particles per cell (measured: roughgas bench; see README)
 CELL_OCCUPANCY = float(__import__("os").environ.get("ROUGHGAS_CELL_OCCUPANCY", "0.2"))
-COUNTER_NAMES = ["collisions", "cell_crossings", "repredictions", "stale_events",
-                 "partner_rescans", "clamped_to_now", "elastic_by_contact_time", "heap_pushes"]
+COUNTER_NAMES = ["collisions", "cell_crossings", "repredictions", "partner_rescans",
+                 "clamped_to_now", "elastic_by_contact_time", "queue_updates"]
+#: every array of the state of a run, event queue included (what a checkpoint holds)
+STATE_ARRAYS = ("x", "v", "spin", "clock", "partner", "last", "img", "cell", "head", "nxt", "prv",
+                "ev", "tpair", "ppair", "cpair", "kpair", "tcross", "ccross", "tt", "tw", "cnt",
+                "ncoll", "now", "t_last")
 
 
 class FastEngine:
@@ -75,10 +79,16 @@ class FastEngine:
         self.nxt = np.full(N, -1, i32)
         self.prv = np.full(N, -1, i32)
         self.ev = np.zeros(N, i32)
-        self.tmin = np.full(N, math.inf)
-        cap = 3 * N + 64  # live entries ~ 2 N (measured); grows on demand
-        self.H = np.zeros(1, i64)
-        self.heap = [np.zeros(cap), np.zeros(cap, i64), np.zeros(cap, i64), np.zeros(cap, i64)]
+        # the event queue: each particle's earliest pair event and next crossing, and the
+        # tournament tree over them (2 N nodes)
+        self.tpair = np.full(N, math.inf)
+        self.ppair = np.full(N, -1, i32)
+        self.cpair = np.zeros(N, i32)
+        self.kpair = np.zeros(N, np.int8)
+        self.tcross = np.full(N, math.inf)
+        self.ccross = np.full(N, -1, np.int8)
+        self.tt = np.full(2 * N, math.inf)
+        self.tw = np.zeros(2 * N, i32)
         self.cnt = np.zeros(K.N_COUNTERS, i64)
         self.ncoll = np.zeros(1, i64)
         self.now = np.zeros(1)
@@ -89,28 +99,23 @@ class FastEngine:
         self.coef = np.array([collision_coefficients(sc.restitution, sc.tangential_restitution, sc.q, A_RADIUS),
                               collision_coefficients(1.0, -1.0, sc.q, A_RADIUS)])
 
+    def _queue(self):
+        return (self.ev, self.tpair, self.ppair, self.cpair, self.kpair, self.tcross, self.ccross,
+                self.tt, self.tw)
+
     def _predict_all(self):
         if not self.allpairs:
             K.build_cells(self.x, self.w, self.nside, self.cell, self.head, self.nxt, self.prv, self.img)
-        self.tmin[:] = math.inf
+        self.tcross[:] = math.inf
         self.kern[1](self.now[0], self.x, self.v, self.clock, self.partner, self.img, self.cell,
-                     self.head, self.nxt, self.nside, self.w, self.L, self.ev, self.tmin, self.H,
-                     *self.heap, self.cnt)
+                     self.head, self.nxt, self.nside, self.w, self.L, *self._queue())
 
     def _advance(self, t_limit: float, max_coll: int, coef, tc: float) -> int:
-        """Events with time < t_limit until max_coll collisions; grows the heap if needed."""
-        while True:
-            st = self.kern[0](t_limit, max_coll, self.now, self.x, self.v, self.spin, self.clock,
-                              self.partner, self.last, self.img, self.cell, self.head, self.nxt,
-                              self.prv, self.nside, self.w, self.L, coef, tc, self.ev, self.tmin,
-                              self.H, *self.heap, self.cnt, *self.log, self.ncoll, self.t_last)
-            if st != K.HEAP_FULL:
-                return st
-            K.heap_compact(self.H, *self.heap, self.ev)
-            cap = self.heap[0].shape[0]
-            if self.H[0] > (3 * cap) // 4:
-                n = int(self.H[0])
-                self.heap = [np.concatenate([a[:n], np.zeros(cap, a.dtype)]) for a in self.heap]
+        """Events with time < t_limit until max_coll collisions; returns the kernel's status."""
+        return self.kern[0](t_limit, max_coll, self.now, self.x, self.v, self.spin, self.clock,
+                            self.partner, self.last, self.img, self.cell, self.head, self.nxt,
+                            self.prv, self.nside, self.w, self.L, coef, tc, *self._queue(),
+                            self.cnt, *self.log, self.ncoll, self.t_last)
 
     # ---- the run ------------------------------------------------------------------------------
     def start(self):
@@ -149,7 +154,6 @@ class FastEngine:
             self.spin[:] = 0.0
         if self.effects.contact_time_model:
             self.last[:] = -math.inf
-        self.H[0] = 0
         self._predict_all()
         if self.log_capacity:
             self.log = (np.zeros(self.log_capacity, np.int64), np.zeros(self.log_capacity, np.int64),
@@ -171,17 +175,14 @@ class FastEngine:
         self.equilibration_collisions = 0
         self.now[0] = 0.0
         self.t_last[0] = 0.0
-        self.H[0] = 0
         self._predict_all()
         if self.log_capacity:
             self.log = (np.zeros(self.log_capacity, np.int64), np.zeros(self.log_capacity, np.int64),
                         np.zeros(self.log_capacity))
 
     def state_nbytes(self) -> int:
-        """Bytes of every array of the state, the event heap at its current capacity included."""
-        names = ("x", "v", "spin", "clock", "partner", "last", "img", "cell", "head", "nxt", "prv",
-                 "ev", "tmin")
-        return sum(getattr(self, n).nbytes for n in names) + sum(a.nbytes for a in self.heap)
+        """Bytes of every array of the state, the event queue included."""
+        return sum(getattr(self, n).nbytes for n in STATE_ARRAYS)
 
     def temperatures(self):
         T = K.sum_squares_soa(self.v) / (self.N * self.D)

@@ -11,11 +11,17 @@ floating-point operations in the same order.  What is new here is only the sched
   (L/2 - 1)/|v_ij| as in the reference;
 * per-particle clocks (the delayed update of App. B) and integer image counters, so a
   particle's current wrapped position is x + v (t - clock) - img L without touching x;
-* lazy invalidation: every event carries the collision counters of its particles; each
-  prediction pushes only the particle's earliest event; an event whose own particle is
-  unchanged but whose partner has collided since triggers a re-prediction of that particle;
-* an array-backed binary heap ordered by (time, lower index, higher index), the reference's
-  tie-break.
+* one earliest pair event and one next crossing per particle; lazy invalidation by collision
+  counters: a pair event carries its partner's counter at prediction, and one whose partner has
+  collided since triggers a re-prediction of the particle when it comes up (nothing is ever
+  searched for and deleted);
+* an array-backed tournament tree over the particles, ordered by (time, lower index, higher
+  index), the reference's tie-break.  It replaced a binary heap of lazily invalidated entries
+  (measured: README, "Performance").
+
+The kernels allocate nothing, so they are compiled without numba's reference counting
+(``_nrt=False``): with it, a third of the run time went to atomic increments and decrements of
+the array arguments of every non-inlined call (measured with perf).
 
 A smooth scene (rotation = False) compiles no spin code and allocates no spin array (the kernel
 receives a size-0 placeholder it never reads); the t_c model likewise.
@@ -50,7 +56,7 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
     numba.config.CACHE_DIR = str(base / "roughgas" / f"numba-{SOURCE_FINGERPRINT}")
 
-# never fastmath: NaN checks and bit-for-bit agreement depend on it.  ROUGHGAS_BOUNDSCHECK=1
+# never fastmath: NaN checks and bit-for-bit agreement depend on it.  No NRT: see above.  ROUGHGAS_BOUNDSCHECK=1
 # compiles every kernel with index checks (slow; for debugging and for one test).
 _JIT = dict(cache=True, _nrt=False, boundscheck=bool(int(os.environ.get("ROUGHGAS_BOUNDSCHECK", "0"))))
 
@@ -67,10 +73,10 @@ image_count = njit(**_JIT)(P.image_count)
 INF = math.inf
 KIND_COLLISION, KIND_CROSSING, KIND_HORIZON = 0, 1, 2
 # status codes returned by the kernel
-REACHED_TIME, REACHED_COLLISIONS, NO_EVENTS, HEAP_FULL = 0, 1, 2, 3
+REACHED_TIME, REACHED_COLLISIONS, NO_EVENTS = 0, 1, 2
 # counters
-C_COLL, C_CROSS, C_HORIZON, C_STALE, C_RESCAN, C_CLAMP, C_TC, C_PUSH = range(8)
-N_COUNTERS = 8
+C_COLL, C_CROSS, C_HORIZON, C_RESCAN, C_CLAMP, C_TC, C_UPDATE = range(7)
+N_COUNTERS = 7
 
 
 @njit(**_JIT)
@@ -126,63 +132,16 @@ def sum_fourth_soa(v):
     return s
 
 
-# ------------------------------------------------------------------------------- heap --
-# An entry is four 8-byte words: the time; the ordering key ((lo * (N + 1) + hi) << 2 | kind),
-# which breaks ties of time as the reference does (lower, then higher particle index); the
-# particles (a << 32 | b, b a partner or a crossing code); their collision counters at
-# prediction (ca << 32 | cb, 32 bits each).  Sifting moves a hole instead of swapping.
-MASK32 = (1 << 32) - 1
-
-
-@njit(**_JIT)
-def heap_push(H, ht, hkey, hab, hc, t, key, ab, c):
-    n = H[0]
-    H[0] = n + 1
-    while n > 0:
-        p = (n - 1) >> 1
-        if t < ht[p] or (t == ht[p] and key < hkey[p]):
-            ht[n] = ht[p]
-            hkey[n] = hkey[p]
-            hab[n] = hab[p]
-            hc[n] = hc[p]
-            n = p
-        else:
-            break
-    ht[n] = t
-    hkey[n] = key
-    hab[n] = ab
-    hc[n] = c
-
-
-@njit(**_JIT)
-def _sift_down(n, p, ht, hkey, hab, hc, t, key, ab, c):
-    while True:
-        ch = 2 * p + 1
-        if ch >= n:
-            break
-        if ch + 1 < n and (ht[ch + 1] < ht[ch] or (ht[ch + 1] == ht[ch] and hkey[ch + 1] < hkey[ch])):
-            ch += 1
-        if ht[ch] < t or (ht[ch] == t and hkey[ch] < key):
-            ht[p] = ht[ch]
-            hkey[p] = hkey[ch]
-            hab[p] = hab[ch]
-            hc[p] = hc[ch]
-            p = ch
-        else:
-            break
-    ht[p] = t
-    hkey[p] = key
-    hab[p] = ab
-    hc[p] = c
-
-
-@njit(**_JIT)
-def heap_pop(H, ht, hkey, hab, hc):
-    """Remove the top entry (the caller has read it)."""
-    n = H[0] - 1
-    H[0] = n
-    if n > 0:
-        _sift_down(n, 0, ht, hkey, hab, hc, ht[n], hkey[n], hab[n], hc[n])
+# ------------------------------------------------------------------------ event tree --
+# One entry per particle: its earliest pair event (tpair, partner ppair, the partner's collision
+# counter cpair at prediction, kind kpair) and its next cell crossing (tcross, code ccross).  A
+# tournament tree over the particles' earliest events finds the next event: leaves at N + i,
+# node k the better of 2k and 2k + 1 (this layout works for any N), the root at 1; a node holds
+# the time tt and the particle tw.  Order: time, then the key ((lo * (N + 1) + hi) << 2 | kind)
+# of the event, which breaks ties of time as the reference does (lower, then higher particle
+# index; a pair event before a crossing).  Keys are derived from the particle's arrays only when
+# times tie.  An update walks one leaf-to-root path and stops where nothing changes.
+# Measured against the binary heap of lazily invalidated entries it replaces: see README.
 
 
 @njit(**_JIT)
@@ -191,20 +150,59 @@ def pack_key(lo, hi, kind, N):
 
 
 @njit(**_JIT)
-def heap_compact(H, ht, hkey, hab, hc, ev):
-    """Drop the entries whose own particle has collided since (they can never act; an entry
-    whose partner changed must stay: it triggers a re-prediction), then restore the heap."""
-    n = 0
-    for p in range(H[0]):
-        if (hc[p] >> 32) == (ev[hab[p] >> 32] & MASK32):
-            ht[n] = ht[p]
-            hkey[n] = hkey[p]
-            hab[n] = hab[p]
-            hc[n] = hc[p]
-            n += 1
-    H[0] = n
-    for start in range((n - 2) // 2, -1, -1):
-        _sift_down(n, start, ht, hkey, hab, hc, ht[start], hkey[start], hab[start], hc[start])
+def event_key(w, tpair, ppair, kpair, tcross, N):
+    """The tie-break key of particle w's earliest event."""
+    if tpair[w] <= tcross[w]:
+        p = ppair[w]
+        if w < p:
+            return pack_key(w, p, kpair[w], N)
+        return pack_key(p, w, kpair[w], N)
+    return pack_key(N + w, 0, KIND_CROSSING, N)
+
+
+@njit(**_JIT)
+def _better(l, r, tt, tw, tpair, ppair, kpair, tcross, N):
+    """Node l holds an earlier event than node r (time, then key)."""
+    if tt[l] < tt[r]:
+        return True
+    if tt[l] > tt[r] or tt[l] == INF:
+        return False
+    return event_key(tw[l], tpair, ppair, kpair, tcross, N) < \
+        event_key(tw[r], tpair, ppair, kpair, tcross, N)
+
+
+@njit(**_JIT)
+def tree_update(i, tt, tw, tpair, ppair, kpair, tcross):
+    """Particle i's events changed: its leaf, then the path to the root."""
+    N = tpair.shape[0]
+    k = N + i
+    tt[k] = tpair[i] if tpair[i] <= tcross[i] else tcross[i]
+    k >>= 1
+    while k >= 1:
+        c = 2 * k
+        if not _better(c, c + 1, tt, tw, tpair, ppair, kpair, tcross, N):
+            c += 1
+        t = tt[c]
+        w = tw[c]
+        if tw[k] == w and tt[k] == t and w != i:
+            break  # this subtree's winner is unchanged, so is everything above it
+        tt[k] = t
+        tw[k] = w
+        k >>= 1
+
+
+@njit(**_JIT)
+def tree_build(tt, tw, tpair, ppair, kpair, tcross):
+    N = tpair.shape[0]
+    for i in range(N):
+        tw[N + i] = i
+        tt[N + i] = tpair[i] if tpair[i] <= tcross[i] else tcross[i]
+    for k in range(N - 1, 0, -1):
+        c = 2 * k
+        if not _better(c, c + 1, tt, tw, tpair, ppair, kpair, tcross, N):
+            c += 1
+        tt[k] = tt[c]
+        tw[k] = tw[c]
 
 
 # ----------------------------------------------------------------------------- kernels --

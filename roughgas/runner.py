@@ -7,7 +7,7 @@ write checkpoints and answer Ctrl-C within a fraction of a second.
 
 A checkpoint (``DIR/checkpoint.npz``, written atomically) holds the complete state: every
 array of the engine (positions, velocities, spins, clocks, partners, cells, image counters,
-collision counters, the event heap), the samples so far, the scene, and the version and source
+collision counters, the event queue), the samples so far, the scene, and the version and source
 fingerprint of the compiled kernels.  Resuming from it continues the very same event sequence,
 so a resumed run writes the same energies.csv, bit for bit, as an uninterrupted one.
 """
@@ -32,8 +32,7 @@ from .trajectory import BASE_COLUMNS, Trajectory, versions
 __all__ = ["Runner", "CheckpointError", "Interrupted", "load_checkpoint", "CHECKPOINT"]
 
 CHECKPOINT = "checkpoint.npz"
-ENGINE_ARRAYS = ("x", "v", "spin", "clock", "partner", "last", "img", "cell", "head", "nxt",
-                 "prv", "ev", "tmin", "H", "cnt", "ncoll", "now", "t_last")
+from fast.engine import STATE_ARRAYS as ENGINE_ARRAYS  # noqa: E402 -- the whole state, queue included
 
 
 class CheckpointError(Exception):
@@ -82,8 +81,6 @@ class Runner:
     def _checkpoint(self, k: int, rows: list, wall: float) -> Path:
         e = self.engine
         arrays = {name: getattr(e, name) for name in ENGINE_ARRAYS}
-        for n, a in enumerate(e.heap):
-            arrays[f"heap{n}"] = a[: int(e.H[0])]
         meta = {**_version_tag(), "scene": self.scene.to_dict(), "next_sample": k,
                 "rows": rows, "wall_seconds": wall, "compile_seconds": e.compile_seconds,
                 "equilibration_collisions": e.equilibration_collisions}
@@ -99,15 +96,6 @@ class Runner:
         e = self.engine
         for name in ENGINE_ARRAYS:
             setattr(e, name, ck["arrays"][name].copy())
-        n = int(e.H[0])
-        cap = max(8 * e.N + 64, 2 * n)
-        heap = []
-        for i in range(4):
-            a = ck["arrays"][f"heap{i}"]
-            full = np.zeros(cap, a.dtype)
-            full[:n] = a
-            heap.append(full)
-        e.heap = heap
         e.tau_per_t = theory.tau_from_t(self.scene.dimension, self.scene.volume_fraction, 1.0)
         e.compile_seconds = ck["meta"]["compile_seconds"]
         e.equilibration_collisions = ck["meta"]["equilibration_collisions"]
@@ -262,7 +250,7 @@ def load_checkpoint(out_dir: Path) -> dict:
     except Exception as ex:  # noqa: BLE001 -- any failure to read means corrupt
         raise CheckpointError(f"checkpoint {path} is corrupt or not a roughgas checkpoint "
                               f"({type(ex).__name__})") from None
-    missing = [k for k in (*ENGINE_ARRAYS, "heap0", "heap1", "heap2", "heap3") if k not in arrays]
+    missing = [k for k in ENGINE_ARRAYS if k not in arrays]
     if missing or not isinstance(meta, dict) or "scene" not in meta:
         raise CheckpointError(f"checkpoint {path} is not a roughgas checkpoint "
                               f"(missing {', '.join(missing[:3]) or 'metadata'})")

@@ -39,10 +39,12 @@ def test_interrupt_then_resume_is_bit_identical(tmp_path, monkeypatch, capsys):
 
 
 def _long_run(out, extra=()):
+    """A run of about 2 10^6 collisions: several seconds, long enough to be interrupted 1.5 s
+    after it has started (800 000 collisions were not, once the engine got faster)."""
     return subprocess.Popen(
         [sys.executable, "-m", "roughgas", "run", "--out", str(out), "--quiet",
-         "--set", "particles=4000", "--set", "stop.temperature=1e-6",
-         "--set", "stop.collisions_per_particle=400", *extra],
+         "--set", "particles=6000", "--set", "stop.temperature=1e-6",
+         "--set", "stop.collisions_per_particle=700", *extra],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
