@@ -104,8 +104,9 @@ def scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head, nxt
                         ky = float(img[1, j] - img[1, i] + wy)
                         kz = float(img[2, j] - img[2, i] + wz) if THREE_D else 0.0
                         t = pair_time(i, j, kx, ky, kz, x, v, clock, partner, L)
-                        if t < tbest or (t == tbest and j < jbest):
-                            tbest, jbest = t, j
+                        better = (t < tbest) | ((t == tbest) & (j < jbest))
+                        tbest = t if better else tbest
+                        jbest = j if better else jbest
                     j = nxt[j]
     return tbest, jbest, kbest
 
