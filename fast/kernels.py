@@ -161,14 +161,20 @@ def event_key(w, tpair, ppair, kpair, tcross, N):
 
 
 @njit(**_JIT)
-def _better(l, r, tt, tw, tpair, ppair, kpair, tcross, N):
-    """Node l holds an earlier event than node r (time, then key)."""
-    if tt[l] < tt[r]:
-        return True
-    if tt[l] > tt[r] or tt[l] == INF:
-        return False
-    return event_key(tw[l], tpair, ppair, kpair, tcross, N) < \
-        event_key(tw[r], tpair, ppair, kpair, tcross, N)
+def _winner(c, tt, tw, tpair, ppair, kpair, tcross, N):
+    """The child, c or c + 1, that holds the earlier event (time, then key).  Written as a
+    selection: which child wins is a coin flip, and a branch on it mispredicts half the time."""
+    tl = tt[c]
+    tr = tt[c + 1]
+    if tl == tr and tl != INF:  # rare: a tie of time
+        kl = event_key(tw[c], tpair, ppair, kpair, tcross, N)
+        kr = event_key(tw[c + 1], tpair, ppair, kpair, tcross, N)
+        # equal keys: both particles of one pair hold its collision; the lower one carries it
+        # out, as in the reference
+        if kr < kl or (kr == kl and tw[c + 1] < tw[c]):
+            return c + 1
+        return c
+    return c + (1 if tr < tl else 0)
 
 
 @njit(**_JIT)
@@ -179,9 +185,7 @@ def tree_update(i, tt, tw, tpair, ppair, kpair, tcross):
     tt[k] = tpair[i] if tpair[i] <= tcross[i] else tcross[i]
     k >>= 1
     while k >= 1:
-        c = 2 * k
-        if not _better(c, c + 1, tt, tw, tpair, ppair, kpair, tcross, N):
-            c += 1
+        c = _winner(2 * k, tt, tw, tpair, ppair, kpair, tcross, N)
         t = tt[c]
         w = tw[c]
         if tw[k] == w and tt[k] == t and w != i:
@@ -198,9 +202,7 @@ def tree_build(tt, tw, tpair, ppair, kpair, tcross):
         tw[N + i] = i
         tt[N + i] = tpair[i] if tpair[i] <= tcross[i] else tcross[i]
     for k in range(N - 1, 0, -1):
-        c = 2 * k
-        if not _better(c, c + 1, tt, tw, tpair, ppair, kpair, tcross, N):
-            c += 1
+        c = _winner(2 * k, tt, tw, tpair, ppair, kpair, tcross, N)
         tt[k] = tt[c]
         tw[k] = tw[c]
 
