@@ -3,7 +3,7 @@
 :func:`fast.kernels.build` writes a copy of this file, with the four flags below set, into the
 numba cache folder and imports it, so that each variant consists of module-level functions that
 numba caches on disk (closures over other compiled functions are recompiled in every process).
-Everything else -- the physics, the heap -- lives in :mod:`fast.kernels` and is imported here.
+Everything else -- the physics, the event tree -- lives in :mod:`fast.kernels` and is imported here.
 """
 import math
 

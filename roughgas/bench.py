@@ -5,7 +5,7 @@ equilibrated fluid is prepared first (not timed), then a fixed number of collisi
 One JSON line per case with the keys
 ``dimension, particles, volume_fraction, restitution, tangential_restitution, collisions,
 seconds, collisions_per_second, peak_rss_bytes, compile_seconds`` (plus ``engine``,
-``state_bytes_per_particle``, the bytes of every array of the engine's state, heap included,
+``state_bytes_per_particle``, the bytes of every array of the engine's state, event queue included,
 per particle, and the engine's event counters).  Timings are noisy: compare ratios
 measured in one run, and repeat (``--repeat``) to get a median.
 """
@@ -87,16 +87,18 @@ def main(args) -> int:
     for case in cases:
         runs = [run_case(*case) for _ in range(args.repeat)]
         best = dict(runs[0])
+        rates = [r["collisions_per_second"] for r in runs]
         if args.repeat > 1:
             best["seconds"] = statistics.median(r["seconds"] for r in runs)
             best["collisions_per_second"] = best["collisions"] / best["seconds"]
             best["repeats"] = args.repeat
+            best["collisions_per_second_runs"] = rates
         if args.json:
-            best.pop("counters", None)
-            best.pop("state_bytes_per_particle", None)
-            best.pop("engine", None)
+            for k in ("counters", "state_bytes_per_particle", "engine", "collisions_per_second_runs"):
+                best.pop(k, None)
         print(json.dumps(best), flush=True)
         if not args.json:
+            spread = f" (runs {min(rates):.3g} to {max(rates):.3g})" if len(rates) > 1 else ""
             print(f"# {case[0]} {case[1]}D N={case[2]} rho={case[3]}: "
-                  f"{best['collisions_per_second']:.3g} collisions/s", file=sys.stderr)
+                  f"{best['collisions_per_second']:.3g} collisions/s{spread}", file=sys.stderr)
     return 0
