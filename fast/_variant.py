@@ -84,6 +84,18 @@ def scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head, nxt
     cy = cell[1, i]
     cz = cell[2, i] if THREE_D else 0
     zr = 1 if THREE_D else 0
+    # particle i's state, read once
+    ix = img[0, i]
+    iy = img[1, i]
+    iz = img[2, i] if THREE_D else 0
+    xi0 = x[0, i]
+    xi1 = x[1, i]
+    xi2 = x[2, i] if THREE_D else 0.0
+    vi0 = v[0, i]
+    vi1 = v[1, i]
+    vi2 = v[2, i] if THREE_D else 0.0
+    ti = clock[i]
+    pi = partner[i]
     for ox in range(-1, 2):
         if slab_dim == 0 and ox != slab_sign:
             continue
@@ -100,10 +112,18 @@ def scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head, nxt
                 j = head[c]
                 while j >= 0:
                     if j != i:
-                        kx = float(img[0, j] - img[0, i] + wx)
-                        ky = float(img[1, j] - img[1, i] + wy)
-                        kz = float(img[2, j] - img[2, i] + wz) if THREE_D else 0.0
-                        t = pair_time(i, j, kx, ky, kz, x, v, clock, partner, L)
+                        kx = float(img[0, j] - ix + wx)
+                        ky = float(img[1, j] - iy + wy)
+                        kz = float(img[2, j] - iz + wz) if THREE_D else 0.0
+                        if THREE_D:
+                            t = contact_time_3d(xi0, xi1, xi2, vi0, vi1, vi2, ti,
+                                                x[0, j], x[1, j], x[2, j], v[0, j], v[1, j],
+                                                v[2, j], clock[j], kx * L, ky * L, kz * L,
+                                                pi == j and partner[j] == i)
+                        else:
+                            t = contact_time_2d(xi0, xi1, vi0, vi1, ti, x[0, j], x[1, j],
+                                                v[0, j], v[1, j], clock[j], kx * L, ky * L,
+                                                pi == j and partner[j] == i)
                         better = (t < tbest) | ((t == tbest) & (j < jbest))
                         tbest = t if better else tbest
                         jbest = j if better else jbest
