@@ -5,7 +5,9 @@ collision rule, Eqs. (1)-(4), and the contact time of two particles in free flig
 reference engine calls these functions as Python; the fast engine compiles these very functions
 with numba (``numba.njit(reference.physics.collide_2d)``), so both engines perform the same
 operations in the same order and produce the same event sequence bit for bit.  Everything here
-is therefore written in the subset of Python that numba compiles: floats, tuples, ``math``.
+is therefore written in the subset of Python that numba compiles: floats, tuples, ``math``
+(a helper called by those functions is marked ``register_jitable``, which leaves it plain
+Python).
 
 Conventions (units: m = 1, 2a = 1, so a = 1/2 and the contact distance is 1):
 ``n = (nx, ny[, nz])`` is the unit vector from particle 2 to particle 1 at contact
@@ -16,6 +18,8 @@ Conventions (units: m = 1, 2a = 1, so a = 1/2 and the contact distance is 1):
 from __future__ import annotations
 
 import math
+
+from numba.extending import register_jitable
 
 INF = math.inf
 
@@ -96,6 +100,20 @@ def collision_energy_change(gn2, gt2, r, beta, q):
 
 
 # ------------------------------------------------------------------------- contact times --
+@register_jitable
+def contact_root(tr, b, c, disc, skip_contact):
+    """The contact time from t_ref, b = dr.dv, c = |dr|^2 - 1 and disc = b^2 - dv^2 c (see
+    :func:`contact_time_2d`), in both dimensions.  Plain Python when called from Python; numba
+    compiles it into the contact-time functions when it compiles those (register_jitable).
+    The root for every pair, then selected: see contact_time_2d."""
+    bb = b if b < 0.0 else -1.0
+    dd = disc if disc > 0.0 else 0.0
+    t = tr + c / (math.sqrt(dd) - bb)
+    t = tr if c <= 0.0 else t
+    receding_or_missing = (b >= 0.0) | (disc <= 0.0) | (skip_contact & (c < 0.5))
+    return INF if receding_or_missing else t
+
+
 def contact_time_2d(xi, yi, vxi, vyi, ti, xj, yj, vxj, vyj, tj, sx, sy, skip_contact):
     """Absolute time at which particles i and j (image shifted by (sx, sy)) touch, or inf.
 
@@ -123,13 +141,7 @@ def contact_time_2d(xi, yi, vxi, vyi, ti, xj, yj, vxj, vyj, tj, sx, sy, skip_con
     c = dx * dx + dy * dy - 1.0
     dv2 = dvx * dvx + dvy * dvy
     disc = b * b - dv2 * c
-    # the root for every pair, then selected: see the docstring
-    bb = b if b < 0.0 else -1.0
-    dd = disc if disc > 0.0 else 0.0
-    t = tr + c / (math.sqrt(dd) - bb)
-    t = tr if c <= 0.0 else t
-    receding_or_missing = (b >= 0.0) | (disc <= 0.0) | (skip_contact & (c < 0.5))
-    return INF if receding_or_missing else t
+    return contact_root(tr, b, c, disc, skip_contact)
 
 
 def contact_time_3d(xi, yi, zi, vxi, vyi, vzi, ti, xj, yj, zj, vxj, vyj, vzj, tj,
@@ -146,13 +158,7 @@ def contact_time_3d(xi, yi, zi, vxi, vyi, vzi, ti, xj, yj, zj, vxj, vyj, vzj, tj
     c = dx * dx + dy * dy + dz * dz - 1.0
     dv2 = dvx * dvx + dvy * dvy + dvz * dvz
     disc = b * b - dv2 * c
-    # the root for every pair, then selected: see the docstring
-    bb = b if b < 0.0 else -1.0
-    dd = disc if disc > 0.0 else 0.0
-    t = tr + c / (math.sqrt(dd) - bb)
-    t = tr if c <= 0.0 else t
-    receding_or_missing = (b >= 0.0) | (disc <= 0.0) | (skip_contact & (c < 0.5))
-    return INF if receding_or_missing else t
+    return contact_root(tr, b, c, disc, skip_contact)
 
 
 def advance(x, v, dt, L):
