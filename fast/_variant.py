@@ -11,7 +11,7 @@ from numba import njit
 
 from fast.kernels import (INF, KIND_COLLISION, KIND_HORIZON, REACHED_TIME, REACHED_COLLISIONS,
                           NO_EVENTS, C_COLL, C_CROSS, C_HORIZON, C_RESCAN, C_CLAMP, C_TC,
-                          C_UPDATE, _JIT, advance, collide_2d, collide_3d, collide_smooth_2d,
+                          _JIT, advance, collide_2d, collide_3d, collide_smooth_2d,
                           collide_smooth_3d, contact_time_2d, contact_time_3d, image_count,
                           image_shift, tree_build, tree_update)
 
@@ -36,14 +36,17 @@ def neighbour_cell(c, o, nside):
 
 
 @njit(inline="always", **_JIT)
-def pair_time(i, j, kx, ky, kz, x, v, clock, partner, L):
-    skip = partner[i] == j and partner[j] == i
+def pair_time(si, i, j, kx, ky, kz, x, v, clock, partner, L):
+    """Contact time of i (its state si, read once per scan: x, v, clock, partner) and j at
+    the image shift (kx, ky, kz) L."""
+    skip = si[7] == j and partner[j] == i
     if THREE_D:
-        return contact_time_3d(x[0, i], x[1, i], x[2, i], v[0, i], v[1, i], v[2, i], clock[i],
+        return contact_time_3d(si[0], si[1], si[2], si[3], si[4], si[5], si[6],
                                x[0, j], x[1, j], x[2, j], v[0, j], v[1, j], v[2, j], clock[j],
                                kx * L, ky * L, kz * L, skip)
-    return contact_time_2d(x[0, i], x[1, i], v[0, i], v[1, i], clock[i],
+    return contact_time_2d(si[0], si[1], si[3], si[4], si[6],
                            x[0, j], x[1, j], v[0, j], v[1, j], clock[j], kx * L, ky * L, skip)
+
 
 @njit(**_JIT)
 def scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head, nxt,
@@ -53,6 +56,9 @@ def scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head, nxt
     tbest = INF
     jbest = -1
     kbest = KIND_COLLISION
+    # particle i's state, read once (the compiler reloaded it for every neighbour: 6 %)
+    si = (x[0, i], x[1, i], x[2, i] if THREE_D else 0.0, v[0, i], v[1, i],
+          v[2, i] if THREE_D else 0.0, clock[i], partner[i])
     if ALL:
         for j in range(N):
             if j == i:
@@ -65,7 +71,7 @@ def scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head, nxt
             if THREE_D:
                 kzf = image_count((x[2, i] + v[2, i] * (now - clock[i])) -
                                   (x[2, j] + v[2, j] * (now - clock[j])), L)
-            t = pair_time(i, j, kxf, kyf, kzf, x, v, clock, partner, L)
+            t = pair_time(si, i, j, kxf, kyf, kzf, x, v, clock, partner, L)
             dvx = v[0, i] - v[0, j]
             dvy = v[1, i] - v[1, j]
             dv2 = dvx * dvx + dvy * dvy
@@ -84,18 +90,9 @@ def scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head, nxt
     cy = cell[1, i]
     cz = cell[2, i] if THREE_D else 0
     zr = 1 if THREE_D else 0
-    # particle i's state, read once
     ix = img[0, i]
     iy = img[1, i]
     iz = img[2, i] if THREE_D else 0
-    xi0 = x[0, i]
-    xi1 = x[1, i]
-    xi2 = x[2, i] if THREE_D else 0.0
-    vi0 = v[0, i]
-    vi1 = v[1, i]
-    vi2 = v[2, i] if THREE_D else 0.0
-    ti = clock[i]
-    pi = partner[i]
     for ox in range(-1, 2):
         if slab_dim == 0 and ox != slab_sign:
             continue
@@ -115,15 +112,7 @@ def scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head, nxt
                         kx = float(img[0, j] - ix + wx)
                         ky = float(img[1, j] - iy + wy)
                         kz = float(img[2, j] - iz + wz) if THREE_D else 0.0
-                        if THREE_D:
-                            t = contact_time_3d(xi0, xi1, xi2, vi0, vi1, vi2, ti,
-                                                x[0, j], x[1, j], x[2, j], v[0, j], v[1, j],
-                                                v[2, j], clock[j], kx * L, ky * L, kz * L,
-                                                pi == j and partner[j] == i)
-                        else:
-                            t = contact_time_2d(xi0, xi1, vi0, vi1, ti, x[0, j], x[1, j],
-                                                v[0, j], v[1, j], clock[j], kx * L, ky * L,
-                                                pi == j and partner[j] == i)
+                        t = pair_time(si, i, j, kx, ky, kz, x, v, clock, partner, L)
                         better = (t < tbest) | ((t == tbest) & (j < jbest))
                         tbest = t if better else tbest
                         jbest = j if better else jbest
@@ -293,7 +282,6 @@ def run_events(t_limit, max_coll, now, x, v, spin, clock, partner, last, img, ce
             predict(a, t, sd, ss, False, True, x, v, clock, partner, img, cell, head, nxt,
                     nside, w, L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
             tree_update(a, tt, tw, tpair, ppair, kpair, tcross)
-            cnt[C_UPDATE] += 1
             continue
         b = ppair[a]
         if kpair[a] == KIND_HORIZON or cpair[a] != ev[b]:
@@ -307,7 +295,6 @@ def run_events(t_limit, max_coll, now, x, v, spin, clock, partner, last, img, ce
                     img, cell, head, nxt, nside, w, L, N, ev, tpair, ppair, cpair, kpair,
                     tcross, ccross)
             tree_update(a, tt, tw, tpair, ppair, kpair, tcross)
-            cnt[C_UPDATE] += 1
             continue
         # a collision
         if t < t_last_coll[0]:
@@ -331,7 +318,6 @@ def run_events(t_limit, max_coll, now, x, v, spin, clock, partner, last, img, ce
                 L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
         tree_update(a, tt, tw, tpair, ppair, kpair, tcross)
         tree_update(b, tt, tw, tpair, ppair, kpair, tcross)
-        cnt[C_UPDATE] += 2
         if ncoll[0] >= max_coll:
             return REACHED_COLLISIONS
 

@@ -27,7 +27,9 @@ A_RADIUS = 0.5
 #: target particles per cell (measured: roughgas bench; see README)
 CELL_OCCUPANCY = float(__import__("os").environ.get("ROUGHGAS_CELL_OCCUPANCY", "0.2"))
 COUNTER_NAMES = ["collisions", "cell_crossings", "repredictions", "partner_rescans",
-                 "clamped_to_now", "elastic_by_contact_time", "queue_updates"]
+                 "clamped_to_now", "elastic_by_contact_time"]
+# (event-tree updates are not counted: 2 per collision plus 1 per crossing, re-prediction and
+# partner rescan)
 #: every array of the state of a run, event queue included (what a checkpoint holds)
 STATE_ARRAYS = ("x", "v", "spin", "clock", "partner", "last", "img", "cell", "head", "nxt", "prv",
                 "ev", "tpair", "ppair", "cpair", "kpair", "tcross", "ccross", "tt", "tw", "cnt",

@@ -56,8 +56,9 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
     numba.config.CACHE_DIR = str(base / "roughgas" / f"numba-{SOURCE_FINGERPRINT}")
 
-# never fastmath: NaN checks and bit-for-bit agreement depend on it.  No NRT: see above.  ROUGHGAS_BOUNDSCHECK=1
-# compiles every kernel with index checks (slow; for debugging and for one test).
+# never fastmath: NaN checks and bit-for-bit agreement depend on it.  No NRT: see above.
+# ROUGHGAS_BOUNDSCHECK=1 compiles every kernel with index checks (slow; for debugging and for
+# one test).
 _JIT = dict(cache=True, _nrt=False, boundscheck=bool(int(os.environ.get("ROUGHGAS_BOUNDSCHECK", "0"))))
 
 collide_2d = njit(**_JIT)(P.collide_2d)
@@ -75,8 +76,8 @@ KIND_COLLISION, KIND_CROSSING, KIND_HORIZON = 0, 1, 2
 # status codes returned by the kernel
 REACHED_TIME, REACHED_COLLISIONS, NO_EVENTS = 0, 1, 2
 # counters
-C_COLL, C_CROSS, C_HORIZON, C_RESCAN, C_CLAMP, C_TC, C_UPDATE = range(7)
-N_COUNTERS = 7
+C_COLL, C_CROSS, C_HORIZON, C_RESCAN, C_CLAMP, C_TC = range(6)
+N_COUNTERS = 6
 
 
 @njit(**_JIT)

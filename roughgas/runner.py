@@ -26,13 +26,14 @@ import numpy as np
 import pandas as pd
 
 import theory
+from fast.engine import STATE_ARRAYS
 from .scene import Scene, SceneError, scene_from_dict
 from .trajectory import BASE_COLUMNS, Trajectory, versions
 
 __all__ = ["Runner", "CheckpointError", "Interrupted", "load_checkpoint", "CHECKPOINT"]
 
 CHECKPOINT = "checkpoint.npz"
-from fast.engine import STATE_ARRAYS as ENGINE_ARRAYS  # noqa: E402 -- the whole state, queue included
+ENGINE_ARRAYS = STATE_ARRAYS  # the whole state of the fast engine, event queue included
 
 
 class CheckpointError(Exception):
