@@ -89,24 +89,25 @@ def scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head, nxt
     cx = cell[0, i]
     cy = cell[1, i]
     cz = cell[2, i] if THREE_D else 0
-    zr = 1 if THREE_D else 0
     ix = img[0, i]
     iy = img[1, i]
     iz = img[2, i] if THREE_D else 0
-    for ox in range(-1, 2):
-        if slab_dim == 0 and ox != slab_sign:
-            continue
-        nx, wx = neighbour_cell(cx, ox, nside)
-        for oy in range(-1, 2):
-            if slab_dim == 1 and oy != slab_sign:
-                continue
+    # the offsets of the cells to scan in each dimension: all three, or the one slab side
+    lx = slab_sign if slab_dim == 0 else -1
+    hx = slab_sign if slab_dim == 0 else 1
+    ly = slab_sign if slab_dim == 1 else -1
+    hy = slab_sign if slab_dim == 1 else 1
+    lz = (slab_sign if slab_dim == 2 else -1) if THREE_D else 0
+    hz = (slab_sign if slab_dim == 2 else 1) if THREE_D else 0
+    # x innermost: the head entries of one row of cells are adjacent in memory
+    for oz in range(lz, hz + 1):
+        nz, wz = neighbour_cell(cz, oz, nside) if THREE_D else (0, 0)
+        for oy in range(ly, hy + 1):
             ny, wy = neighbour_cell(cy, oy, nside)
-            for oz in range(-zr, zr + 1):
-                if slab_dim == 2 and oz != slab_sign:
-                    continue
-                nz, wz = neighbour_cell(cz, oz, nside) if THREE_D else (0, 0)
-                c = (nz * nside + ny) * nside + nx if THREE_D else ny * nside + nx
-                j = head[c]
+            row = (nz * nside + ny) * nside if THREE_D else ny * nside
+            for ox in range(lx, hx + 1):
+                nx, wx = neighbour_cell(cx, ox, nside)
+                j = head[row + nx]
                 while j >= 0:
                     if j != i:
                         kx = float(img[0, j] - ix + wx)
