@@ -57,9 +57,14 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
     numba.config.CACHE_DIR = str(base / "roughgas" / f"numba-{SOURCE_FINGERPRINT}")
 
 # never fastmath: NaN checks and bit-for-bit agreement depend on it.  No NRT: see above.
+# error_model="numpy": a float division by zero gives inf or nan (IEEE) instead of numba's
+# Python-style check and ZeroDivisionError before every division (+3 % in chunk medians at 3D
+# N = 10976, rho = 0.25).  No kernel divides by zero on a valid state: the contact time's
+# denominator is > 0, a crossing divides only by v != 0, the normal only by a contact distance
+# near 1, everything else by L > 0; the value of every nonzero division is the same.
 # ROUGHGAS_BOUNDSCHECK=1 compiles every kernel with index checks (slow; for debugging and for
 # one test).
-_JIT = dict(cache=True, _nrt=False, boundscheck=bool(int(os.environ.get("ROUGHGAS_BOUNDSCHECK", "0"))))
+_JIT = dict(cache=True, _nrt=False, error_model="numpy", boundscheck=bool(int(os.environ.get("ROUGHGAS_BOUNDSCHECK", "0"))))
 
 collide_2d = njit(**_JIT)(P.collide_2d)
 collide_3d = njit(**_JIT)(P.collide_3d)
