@@ -6,8 +6,12 @@ One JSON line per case with the keys
 ``dimension, particles, volume_fraction, restitution, tangential_restitution, collisions,
 seconds, collisions_per_second, peak_rss_bytes, compile_seconds`` (plus ``engine``,
 ``state_bytes_per_particle``, the bytes of every array of the engine's state, event queue included,
-per particle, and the engine's event counters).  Timings are noisy: compare ratios
-measured in one run, and repeat (``--repeat``) to get a median.
+per particle, the engine's event counters, and ``seconds_per_sample``, the median time of one
+sample of T, R and the observables asked for).  A case with the t_c model or with observables
+also carries ``contact_time`` or ``observables``, so that the cost of each compile-time effect
+can be read off against the case without it: rotation (the rough case), the t_c model, an
+observable (which costs nothing in the event loop, only at the samples).  Timings are noisy:
+compare ratios measured in one run, and repeat (``--repeat``) to get a median.
 """
 from __future__ import annotations
 
@@ -19,23 +23,47 @@ import statistics
 import sys
 import time
 
+from roughgas.scene import SceneError
+
 DEFAULT_CASES = [
-    # (engine, dimension, particles, volume_fraction, restitution, tangential_restitution, collisions)
-    ("fast", 3, 10976, 0.10, 1.0, -1.0, 2_000_000),
-    ("fast", 3, 10976, 0.25, 1.0, -1.0, 2_000_000),
-    ("fast", 3, 97556, 0.25, 1.0, -1.0, 4_000_000),
-    ("fast", 3, 10976, 0.25, 0.9, 0.0, 2_000_000),
-    ("fast", 2, 10_000, 0.25, 1.0, -1.0, 2_000_000),
-    ("fast", 2, 100_000, 0.25, 1.0, -1.0, 4_000_000),
-    ("reference", 3, 500, 0.25, 1.0, -1.0, 20_000),
+    # (engine, dimension, particles, volume_fraction, restitution, tangential_restitution,
+    #  collisions, contact_time, observables)
+    ("fast", 3, 10976, 0.10, 1.0, -1.0, 2_000_000, 0.0, ()),
+    ("fast", 3, 10976, 0.25, 1.0, -1.0, 2_000_000, 0.0, ()),
+    ("fast", 3, 97556, 0.25, 1.0, -1.0, 4_000_000, 0.0, ()),
+    ("fast", 3, 10976, 0.25, 0.9, 0.0, 2_000_000, 0.0, ()),
+    ("fast", 3, 10976, 0.25, 0.9, 0.0, 2_000_000, 1e-4, ()),
+    ("fast", 3, 10976, 0.25, 1.0, -1.0, 2_000_000, 0.0, ("kurtosis",)),
+    ("fast", 2, 10_000, 0.25, 1.0, -1.0, 2_000_000, 0.0, ()),
+    ("fast", 2, 100_000, 0.25, 1.0, -1.0, 4_000_000, 0.0, ()),
+    ("reference", 3, 500, 0.25, 1.0, -1.0, 20_000, 0.0, ()),
 ]
+#: the keys of every JSON line (the contract); under --json a line has these, plus
+#: contact_time and observables where the case uses them
+JSON_KEYS = ("dimension", "particles", "volume_fraction", "restitution", "tangential_restitution",
+             "collisions", "seconds", "collisions_per_second", "peak_rss_bytes", "compile_seconds")
 
 
-def _case(engine, dim, N, rho, r, beta, collisions, queue):
+def _seconds_per_sample(e, repeat=21):
+    ts = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        e.sample(0.0)
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts)
+
+
+def case_scene(engine, dim, N, rho, r, beta, collisions, tc, observables):
+    """The scene of a case (a SceneError names what is wrong with it)."""
     from roughgas.scene import scene_from_dict
-    sc = scene_from_dict(dict(dimension=dim, particles=N, volume_fraction=rho, restitution=r,
-                              tangential_restitution=beta, equilibration=10,
-                              stop={"temperature": 1e-300, "collisions_per_particle": 1e300}))
+    return scene_from_dict(dict(dimension=dim, particles=N, volume_fraction=rho, restitution=r,
+                                tangential_restitution=beta, equilibration=10, contact_time=tc,
+                                observables=list(observables),
+                                stop={"temperature": 1e-300, "collisions_per_particle": 1e300}))
+
+
+def _case(engine, dim, N, rho, r, beta, collisions, tc, observables, queue):
+    sc = case_scene(engine, dim, N, rho, r, beta, collisions, tc, observables)
     if engine == "fast":
         import fast
         e = fast.FastEngine(sc)
@@ -48,6 +76,7 @@ def _case(engine, dim, N, rho, r, beta, collisions, queue):
         done = int(e.ncoll[0])
         counters = dict(zip(fast.engine.COUNTER_NAMES, (int(c) for c in e.cnt)))
         state_bytes = e.state_nbytes()
+        per_sample = _seconds_per_sample(e)
     else:
         import reference
         e = reference.ReferenceEngine(sc)
@@ -60,20 +89,35 @@ def _case(engine, dim, N, rho, r, beta, collisions, queue):
         seconds = time.perf_counter() - t0
         counters = dict(e.counters)
         state_bytes = math.nan
+        per_sample = math.nan
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    queue.put(dict(engine=engine, dimension=dim, particles=N, volume_fraction=rho, restitution=r,
-                   tangential_restitution=beta, collisions=done, seconds=seconds,
-                   collisions_per_second=done / seconds, peak_rss_bytes=peak,
-                   state_bytes_per_particle=state_bytes / N, compile_seconds=compile_s,
-                   counters=counters))
+    out = dict(engine=engine, dimension=dim, particles=N, volume_fraction=rho, restitution=r,
+               tangential_restitution=beta, collisions=done, seconds=seconds,
+               collisions_per_second=done / seconds, peak_rss_bytes=peak,
+               state_bytes_per_particle=state_bytes / N, compile_seconds=compile_s,
+               seconds_per_sample=per_sample, counters=counters)
+    if tc > 0.0:
+        out["contact_time"] = tc
+    if observables:
+        out["observables"] = list(observables)
+    queue.put(out)
 
 
 def run_case(*args) -> dict:
+    """One case in a fresh process; a RuntimeError if that process ends without a result."""
+    import queue as _queue
     ctx = mp.get_context("spawn")
     q = ctx.Queue()
     p = ctx.Process(target=_case, args=(*args, q))
     p.start()
-    out = q.get()
+    while True:
+        try:
+            out = q.get(timeout=1.0)
+            break
+        except _queue.Empty:
+            if not p.is_alive():
+                raise RuntimeError(f"bench case {args[:7]} failed (its process exited with "
+                                   f"code {p.exitcode}; see its error above)") from None
     p.join()
     return out
 
@@ -81,9 +125,14 @@ def run_case(*args) -> dict:
 def main(args) -> int:
     if args.dim is not None or args.particles is not None:
         cases = [(args.engine, args.dim or 3, args.particles or 10976, args.volume_fraction,
-                  args.restitution, args.tangential_restitution, args.collisions or 1_000_000)]
+                  args.restitution, args.tangential_restitution, args.collisions or 1_000_000,
+                  args.contact_time, tuple(args.observables))]
     else:
         cases = DEFAULT_CASES
+    if args.repeat < 1:
+        raise SceneError(f"--repeat must be at least 1, not {args.repeat}")
+    for case in cases:
+        case_scene(*case)  # a wrong option fails here, in one line, before any process starts
     for case in cases:
         runs = [run_case(*case) for _ in range(args.repeat)]
         best = dict(runs[0])
@@ -94,11 +143,16 @@ def main(args) -> int:
             best["repeats"] = args.repeat
             best["collisions_per_second_runs"] = rates
         if args.json:
-            for k in ("counters", "state_bytes_per_particle", "engine", "collisions_per_second_runs"):
-                best.pop(k, None)
+            best = {k: v for k, v in best.items()
+                    if k in JSON_KEYS or k in ("contact_time", "observables")}
         print(json.dumps(best), flush=True)
         if not args.json:
             spread = f" (runs {min(rates):.3g} to {max(rates):.3g})" if len(rates) > 1 else ""
-            print(f"# {case[0]} {case[1]}D N={case[2]} rho={case[3]}: "
-                  f"{best['collisions_per_second']:.3g} collisions/s{spread}", file=sys.stderr)
+            extra = "".join([f" r={case[4]} beta={case[5]}" if (case[4], case[5]) != (1.0, -1.0) else "",
+                             f" t_c={case[7]}" if case[7] > 0 else "",
+                             f" observables={','.join(case[8])}" if case[8] else ""])
+            sample = (f", {1e3 * best['seconds_per_sample']:.3g} ms per sample"
+                      if math.isfinite(best["seconds_per_sample"]) else "")
+            print(f"# {case[0]} {case[1]}D N={case[2]} rho={case[3]}{extra}: "
+                  f"{best['collisions_per_second']:.3g} collisions/s{spread}{sample}", file=sys.stderr)
     return 0

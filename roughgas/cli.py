@@ -275,6 +275,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--restitution", type=float, default=1.0)
     b.add_argument("--tangential-restitution", type=float, default=-1.0)
     b.add_argument("--collisions", type=int)
+    b.add_argument("--contact-time", type=float, default=0.0, help="t_c of the t_c model (0: off)")
+    b.add_argument("--observables", nargs="*", default=[], help="observables to sample, e.g. kurtosis")
     b.add_argument("--repeat", type=int, default=1, help="runs per case; the median is reported")
     b.add_argument("--json", action="store_true", help="print only the JSON lines")
     b.set_defaults(func=lambda a: __import__("roughgas.bench", fromlist=["main"]).main(a))

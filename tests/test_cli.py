@@ -63,3 +63,33 @@ def test_console_script_entry_point():
                         "--beta", "-0.9", "--tau-max", "10", "--points", "2", "--solver", "exact"],
                        capture_output=True, text=True)
     assert p.returncode == 0 and p.stdout.startswith("tau,T,R")
+
+
+def test_bench_prints_one_json_line_per_case_with_the_contract_keys():
+    from roughgas.bench import JSON_KEYS
+    base = [sys.executable, "-m", "roughgas", "bench", "--dim", "2", "--particles", "300",
+            "--collisions", "3000", "--json"]
+    p = subprocess.run(base, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.strip().splitlines()
+    assert len(lines) == 1 and p.stderr == ""
+    row = json.loads(lines[0])
+    assert tuple(row) == JSON_KEYS
+    assert row["collisions"] == 3000 and row["collisions_per_second"] > 0
+    assert row["seconds"] > 0 and row["peak_rss_bytes"] > 0
+    # an effect a case asks for is named in its line
+    p = subprocess.run(base + ["--contact-time", "1e-4", "--observables", "kurtosis",
+                               "--restitution", "0.9", "--tangential-restitution", "0"],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    row = json.loads(p.stdout)
+    assert row["contact_time"] == 1e-4 and row["observables"] == ["kurtosis"]
+    assert set(row) == set(JSON_KEYS) | {"contact_time", "observables"}
+
+
+def test_bench_refuses_a_wrong_option_in_one_line():
+    p = subprocess.run([sys.executable, "-m", "roughgas", "bench", "--dim", "2", "--particles",
+                        "300", "--observables", "nonsense"], capture_output=True, text=True,
+                       timeout=120)
+    assert p.returncode == 2 and p.stdout == ""
+    assert len(p.stderr.strip().splitlines()) == 1 and "nonsense" in p.stderr
