@@ -11,7 +11,10 @@ sample of T, R and the observables asked for).  A case with the t_c model or wit
 also carries ``contact_time`` or ``observables``, so that the cost of each compile-time effect
 can be read off against the case without it: rotation (the rough case), the t_c model, an
 observable (which costs nothing in the event loop, only at the samples).  Timings are noisy:
-compare ratios measured in one run, and repeat (``--repeat``) to get a median.
+compare ratios measured in one run, and repeat (``--repeat``) to get a median.  A fast case
+times its collisions in CHUNKS pieces and also reports ``collisions_per_second_chunk_median``,
+the median rate of the pieces of all its runs, which a few seconds of interference move less
+than the rate of the whole (not under ``--json``).
 """
 from __future__ import annotations
 
@@ -40,6 +43,8 @@ DEFAULT_CASES = [
 ]
 #: the keys of every JSON line (the contract); under --json a line has these, plus
 #: contact_time and observables where the case uses them
+#: the timed collisions of a fast case are run in this many pieces
+CHUNKS = 10
 JSON_KEYS = ("dimension", "particles", "volume_fraction", "restitution", "tangential_restitution",
              "collisions", "seconds", "collisions_per_second", "peak_rss_bytes", "compile_seconds")
 
@@ -70,9 +75,17 @@ def _case(engine, dim, N, rho, r, beta, collisions, tc, observables, queue):
         e.tau_per_t = 1.0
         e.start()
         compile_s = e.compile_seconds
-        t0 = time.perf_counter()
-        e._advance(math.inf, collisions, e.coef, sc.contact_time)
-        seconds = time.perf_counter() - t0
+        # in CHUNKS pieces (which changes no event): the median rate of a piece is less
+        # exposed to interference than the rate of the whole
+        chunk_rates, seconds = [], 0.0
+        for k in range(1, CHUNKS + 1):
+            n0 = int(e.ncoll[0])
+            t0 = time.perf_counter()
+            e._advance(math.inf, collisions * k // CHUNKS, e.coef, sc.contact_time)
+            dt = time.perf_counter() - t0
+            seconds += dt
+            if int(e.ncoll[0]) > n0:
+                chunk_rates.append((int(e.ncoll[0]) - n0) / dt)
         done = int(e.ncoll[0])
         counters = dict(zip(fast.engine.COUNTER_NAMES, (int(c) for c in e.cnt)))
         state_bytes = e.state_nbytes()
@@ -88,6 +101,7 @@ def _case(engine, dim, N, rho, r, beta, collisions, tc, observables, queue):
             done += e.step()
         seconds = time.perf_counter() - t0
         counters = dict(e.counters)
+        chunk_rates = []
         state_bytes = math.nan
         per_sample = math.nan
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
@@ -95,7 +109,7 @@ def _case(engine, dim, N, rho, r, beta, collisions, tc, observables, queue):
                tangential_restitution=beta, collisions=done, seconds=seconds,
                collisions_per_second=done / seconds, peak_rss_bytes=peak,
                state_bytes_per_particle=state_bytes / N, compile_seconds=compile_s,
-               seconds_per_sample=per_sample, counters=counters)
+               seconds_per_sample=per_sample, chunk_rates=chunk_rates, counters=counters)
     if tc > 0.0:
         out["contact_time"] = tc
     if observables:
@@ -137,6 +151,10 @@ def main(args) -> int:
         runs = [run_case(*case) for _ in range(args.repeat)]
         best = dict(runs[0])
         rates = [r["collisions_per_second"] for r in runs]
+        chunks = [c for r in runs for c in r.pop("chunk_rates")]
+        best.pop("chunk_rates", None)
+        if chunks:
+            best["collisions_per_second_chunk_median"] = statistics.median(chunks)
         if args.repeat > 1:
             best["seconds"] = statistics.median(r["seconds"] for r in runs)
             best["collisions_per_second"] = best["collisions"] / best["seconds"]
@@ -148,6 +166,8 @@ def main(args) -> int:
         print(json.dumps(best), flush=True)
         if not args.json:
             spread = f" (runs {min(rates):.3g} to {max(rates):.3g})" if len(rates) > 1 else ""
+            if chunks:
+                spread += f", median of {len(chunks)} pieces {statistics.median(chunks):.3g}"
             extra = "".join([f" r={case[4]} beta={case[5]}" if (case[4], case[5]) != (1.0, -1.0) else "",
                              f" t_c={case[7]}" if case[7] > 0 else "",
                              f" observables={','.join(case[8])}" if case[8] else ""])
