@@ -26,8 +26,6 @@ import statistics
 import sys
 import time
 
-from roughgas.scene import SceneError
-
 DEFAULT_CASES = [
     # (engine, dimension, particles, volume_fraction, restitution, tangential_restitution,
     #  collisions, contact_time, observables)
@@ -41,10 +39,10 @@ DEFAULT_CASES = [
     ("fast", 2, 100_000, 0.25, 1.0, -1.0, 4_000_000, 0.0, ()),
     ("reference", 3, 500, 0.25, 1.0, -1.0, 20_000, 0.0, ()),
 ]
-#: the keys of every JSON line (the contract); under --json a line has these, plus
-#: contact_time and observables where the case uses them
 #: the timed collisions of a fast case are run in this many pieces
 CHUNKS = 10
+#: the keys of every JSON line (the contract); under --json a line has these, plus
+#: contact_time and observables where the case uses them
 JSON_KEYS = ("dimension", "particles", "volume_fraction", "restitution", "tangential_restitution",
              "collisions", "seconds", "collisions_per_second", "peak_rss_bytes", "compile_seconds")
 
@@ -59,7 +57,8 @@ def _seconds_per_sample(e, repeat=21):
 
 
 def case_scene(engine, dim, N, rho, r, beta, collisions, tc, observables):
-    """The scene of a case (a SceneError names what is wrong with it)."""
+    """The scene of a case, from the whole case tuple (engine and collisions are not part of
+    it); a SceneError names what is wrong with it."""
     from roughgas.scene import scene_from_dict
     return scene_from_dict(dict(dimension=dim, particles=N, volume_fraction=rho, restitution=r,
                                 tangential_restitution=beta, equilibration=10, contact_time=tc,
@@ -144,7 +143,8 @@ def main(args) -> int:
     else:
         cases = DEFAULT_CASES
     if args.repeat < 1:
-        raise SceneError(f"--repeat must be at least 1, not {args.repeat}")
+        from roughgas.cli import UsageError
+        raise UsageError(f"--repeat must be at least 1, not {args.repeat}")
     for case in cases:
         case_scene(*case)  # a wrong option fails here, in one line, before any process starts
     for case in cases:
