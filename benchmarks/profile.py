@@ -26,8 +26,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _child(a):
     sys.path.insert(0, str(ROOT))
-    from roughgas.scene import scene_from_dict
-    import fast
+    from roughgas.core.scene import scene_from_dict
+    from roughgas import fast
 
     sc = scene_from_dict(dict(dimension=a.dim, particles=a.particles,
                               volume_fraction=a.volume_fraction, restitution=a.restitution,
@@ -58,9 +58,9 @@ def _child(a):
                             lines.append(f"{addr:x} {int(f[1], 16):x} {name}")
     Path(f"/tmp/perf-{os.getpid()}.map").write_text("\n".join(lines) + "\n")
     t0 = time.perf_counter()
-    e._advance(math.inf, a.collisions, e.coef, sc.contact_time)
+    e.advance(math.inf, a.collisions)
     s = time.perf_counter() - t0
-    counters = dict(zip(fast.engine.COUNTER_NAMES, (int(c) for c in e.cnt)))
+    counters = e.counters()
     print(f"{a.collisions / s:.3e} collisions/s (under perf); per collision: " +
           ", ".join(f"{k} {v / max(1, counters['collisions']):.2f}" for k, v in counters.items()
                     if k != "collisions"))

@@ -1,5 +1,6 @@
 """The fast engine: the reference's physics with numba-compiled scheduling (cells, event tree,
-delayed updates).  ``run`` runs a scene; ``FastEngine`` owns the state of one run."""
-from .engine import FastEngine, run
+delayed updates).  :class:`FastEngine` implements the engine interface of
+:mod:`roughgas.core.engine`."""
+from .engine import FastEngine, FastState
 
-__all__ = ["FastEngine", "run"]
+__all__ = ["FastEngine", "FastState"]

@@ -1,25 +1,28 @@
 """The event loop of one effect set: a template module.
 
-:func:`fast.kernels.build` writes a copy of this file, with the four flags below set, into the
-numba cache folder and imports it, so that each variant consists of module-level functions that
+:func:`roughgas.fast.kernels.build` writes a copy of this file, with the four flags and the
+collision law below set, into the numba cache folder and imports it, so that each variant consists of module-level functions that
 numba caches on disk (closures over other compiled functions are recompiled in every process).
-Everything else -- the physics, the event tree -- lives in :mod:`fast.kernels` and is imported here.
+Everything else -- the physics, the event tree -- lives in :mod:`roughgas.fast.kernels` and is imported here;
+the collision functions are those of the law (:mod:`roughgas.core.collision`).
 """
 import math
 
 from numba import njit
 
-from fast.kernels import (INF, KIND_COLLISION, KIND_HORIZON, REACHED_TIME, REACHED_COLLISIONS,
-                          NO_EVENTS, C_COLL, C_CROSS, C_HORIZON, C_RESCAN, C_CLAMP, C_TC,
-                          _JIT, advance, collide_2d, collide_3d, collide_smooth_2d,
-                          collide_smooth_3d, contact_time_2d, contact_time_3d, image_count,
-                          image_shift, tree_build, tree_update)
+from roughgas.fast.kernels import (COLLISION_FUNCTIONS, INF, KIND_COLLISION, KIND_HORIZON,
+                                   REACHED_TIME, REACHED_COLLISIONS, NO_EVENTS, C_COLL, C_CROSS,
+                                   C_HORIZON, C_RESCAN, C_CLAMP, C_TC, _JIT, advance,
+                                   contact_time_2d, contact_time_3d, image_count, image_shift,
+                                   tree_build, tree_update)
 
 THREE_D = False  # @flag dimension == 3
 ROT = False  # @flag rotation
 TC = False  # @flag t_c model
 ALL = False  # @flag all pairs (boxes shorter than three cells)
+LAW = "constant_restitution"  # @law
 D = 3 if THREE_D else 2
+collide_2d, collide_3d, collide_smooth_2d, collide_smooth_3d = COLLISION_FUNCTIONS[LAW]
 
 
 

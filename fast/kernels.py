@@ -1,9 +1,10 @@
 """Compiled event loops: one numba kernel per combination of compile-time effects.
 
-One abstraction: :func:`build` returns the event-loop kernel for (dimension, rotation, t_c
-model, all-pairs), compiled with ``numba.njit(cache=True)`` and no fastmath.  The physics is the
+One abstraction: :func:`build` returns the compiled :class:`Kernels` (event loop and
+prediction) for (dimension, rotation, t_c model, all-pairs, collision law), from the template
+:mod:`._variant`.  The physics is the
 reference's: the collision rule and the contact times are the functions of
-:mod:`reference.physics`, compiled here as they are, so both engines perform the same
+:mod:`roughgas.core.physics`, compiled here as they are, so both engines perform the same
 floating-point operations in the same order.  What is new here is only the scheduling:
 
 * linked cells of side >= 1 diameter with cell-crossing events (``allpairs`` = False), or, for
@@ -19,73 +20,47 @@ floating-point operations in the same order.  What is new here is only the sched
   index), the reference's tie-break.  It replaced a binary heap of lazily invalidated entries
   (measured: README, "Performance").
 
-The kernels allocate nothing, so they are compiled without numba's reference counting
-(``_nrt=False``): with it, a third of the run time went to atomic increments and decrements of
-the array arguments of every non-inlined call (measured with perf).
+Compilation options and the disk cache: :mod:`roughgas.core.jit` (no fastmath, no NRT).
 
 A smooth scene (rotation = False) compiles no spin code and allocates no spin array (the kernel
 receives a size-0 placeholder it never reads); the t_c model likewise.
 """
 from __future__ import annotations
 
-import hashlib
+import importlib.util
 import math
 import os
+import sys
 from pathlib import Path
+from typing import NamedTuple
 
-import numba
-from numba import njit
+from ..core import physics as P
+from ..core.collision import LAWS
+from ..core.engine import Status
+from ..core.jit import JIT_OPTIONS as _JIT, cache_folder, jit, register_generated, VARIANT_PREFIX
 
-from reference import physics as P
-
-
-def _source_fingerprint() -> str:
-    """Hash of the sources compiled here.  numba's cache key covers a function's own bytecode
-    and closure values but not the functions it calls in other files, so a change to
-    reference/physics.py would otherwise load stale machine code (seen here)."""
-    h = hashlib.sha256()
-    for f in (Path(__file__), Path(__file__).with_name("_variant.py"), Path(P.__file__)):
-        h.update(f.read_bytes())
-    h.update(numba.__version__.encode())
-    h.update(os.environ.get("ROUGHGAS_BOUNDSCHECK", "0").encode())
-    return h.hexdigest()[:16]
-
-
-SOURCE_FINGERPRINT = _source_fingerprint()
-if not os.environ.get("NUMBA_CACHE_DIR"):
-    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    numba.config.CACHE_DIR = str(base / "roughgas" / f"numba-{SOURCE_FINGERPRINT}")
-
-# never fastmath: NaN checks and bit-for-bit agreement depend on it.  No NRT: see above.
-# error_model="numpy": a float division by zero gives inf or nan (IEEE) instead of numba's
-# Python-style check and ZeroDivisionError before every division (+3 % in chunk medians at 3D
-# N = 10976, rho = 0.25).  No kernel divides by zero on a valid state: the contact time's
-# denominator is > 0, a crossing divides only by v != 0, the normal only by a contact distance
-# near 1, everything else by L > 0; the value of every nonzero division is the same.
-# ROUGHGAS_BOUNDSCHECK=1 compiles every kernel with index checks (slow; for debugging and for
-# one test).
-_JIT = dict(cache=True, _nrt=False, error_model="numpy", boundscheck=bool(int(os.environ.get("ROUGHGAS_BOUNDSCHECK", "0"))))
-
-collide_2d = njit(**_JIT)(P.collide_2d)
-collide_3d = njit(**_JIT)(P.collide_3d)
-collide_smooth_2d = njit(**_JIT)(P.collide_smooth_2d)
-collide_smooth_3d = njit(**_JIT)(P.collide_smooth_3d)
-contact_time_2d = njit(**_JIT)(P.contact_time_2d)
-contact_time_3d = njit(**_JIT)(P.contact_time_3d)
-advance = njit(**_JIT)(P.advance)
-image_shift = njit(**_JIT)(P.image_shift)
-image_count = njit(**_JIT)(P.image_count)
+# The collision laws, compiled: the very functions of roughgas.core.physics that the reference
+# engine calls as Python (name -> (rough 2D, rough 3D, smooth 2D, smooth 3D)).
+COLLISION_FUNCTIONS = {name: tuple(jit(getattr(P, f)) for f in (law.rough_2d, law.rough_3d,
+                                                                 law.smooth_2d, law.smooth_3d))
+                       for name, law in LAWS.items()}
+contact_time_2d = jit(P.contact_time_2d)
+contact_time_3d = jit(P.contact_time_3d)
+advance = jit(P.advance)
+image_shift = jit(P.image_shift)
+image_count = jit(P.image_count)
 
 INF = math.inf
 KIND_COLLISION, KIND_CROSSING, KIND_HORIZON = 0, 1, 2
-# status codes returned by the kernel
-REACHED_TIME, REACHED_COLLISIONS, NO_EVENTS = 0, 1, 2
-# counters
-C_COLL, C_CROSS, C_HORIZON, C_RESCAN, C_CLAMP, C_TC = range(6)
-N_COUNTERS = 6
+# status codes returned by the kernel: those of the engine interface
+REACHED_TIME, REACHED_COLLISIONS, NO_EVENTS = (int(Status.REACHED_TIME), int(Status.REACHED_COLLISIONS),
+                                               int(Status.NO_EVENTS))
+# counters: indices of roughgas.core.engine.COUNTERS
+C_COLL, C_CROSS, C_HORIZON, C_RESCAN, C_CLAMP, C_TC, C_EQUILIBRATION = range(7)
+N_COUNTERS = 7
 
 
-@njit(**_JIT)
+@jit
 def quench_positions(x, v, clock, now, L):
     """Every particle advanced to now (the delayed update of App. B), folded into the box."""
     for i in range(x.shape[1]):
@@ -93,7 +68,7 @@ def quench_positions(x, v, clock, now, L):
             x[d, i] = advance(x[d, i], v[d, i], now - clock[i], L)
 
 
-@njit(**_JIT)
+@jit
 def build_cells(x, w, nside, cell, head, nxt, prv, img):
     """Cell coordinates from positions in [0, L), linked lists, image counters 0."""
     D = x.shape[0]
@@ -117,24 +92,13 @@ def build_cells(x, w, nside, cell, head, nxt, prv, img):
         head[c] = i
 
 
-@njit(**_JIT)
+@jit
 def sum_squares_soa(a):
     """sum of squares of a (D, N) array in the reference's (N, D) row order."""
     s = 0.0
     for i in range(a.shape[1]):
         for d in range(a.shape[0]):
             s += a[d, i] * a[d, i]
-    return s
-
-
-@njit(**_JIT)
-def sum_fourth_soa(v):
-    s = 0.0
-    for i in range(v.shape[1]):
-        w = 0.0
-        for d in range(v.shape[0]):
-            w += v[d, i] * v[d, i]
-        s += w * w
     return s
 
 
@@ -150,12 +114,12 @@ def sum_fourth_soa(v):
 # Measured against the binary heap of lazily invalidated entries it replaces: see README.
 
 
-@njit(**_JIT)
+@jit
 def pack_key(lo, hi, kind, N):
     return ((lo * (N + 1) + hi) << 2) | kind
 
 
-@njit(**_JIT)
+@jit
 def event_key(w, tpair, ppair, kpair, tcross, N):
     """The tie-break key of particle w's earliest event."""
     if tpair[w] <= tcross[w]:
@@ -166,7 +130,7 @@ def event_key(w, tpair, ppair, kpair, tcross, N):
     return pack_key(N + w, 0, KIND_CROSSING, N)
 
 
-@njit(**_JIT)
+@jit
 def _winner(c, tt, tw, tpair, ppair, kpair, tcross, N):
     """The child, c or c + 1, that holds the earlier event (time, then key).  Written as a
     selection: which child wins is a coin flip, and a branch on it mispredicts half the time."""
@@ -183,7 +147,7 @@ def _winner(c, tt, tw, tpair, ppair, kpair, tcross, N):
     return c + (1 if tr < tl else 0)
 
 
-@njit(**_JIT)
+@jit
 def tree_update(i, tt, tw, tpair, ppair, kpair, tcross):
     """Particle i's events changed: its leaf, then the path to the root."""
     N = tpair.shape[0]
@@ -201,7 +165,7 @@ def tree_update(i, tt, tw, tpair, ppair, kpair, tcross):
         k >>= 1
 
 
-@njit(**_JIT)
+@jit
 def tree_build(tt, tw, tpair, ppair, kpair, tcross):
     N = tpair.shape[0]
     for i in range(N):
@@ -214,33 +178,58 @@ def tree_build(tt, tw, tpair, ppair, kpair, tcross):
 
 
 # ----------------------------------------------------------------------------- kernels --
+class Kernels(NamedTuple):
+    """The compiled entry points of one variant."""
+    run_events: object
+    predict_all: object
+
+
 _CACHE: dict = {}
+#: the template module of the variants (read as text; roughgas.core.sources counts it as a
+#: dependency of this module, for the code fingerprint and the numba cache)
+__templates__ = ("_variant",)
+TEMPLATE = Path(__file__).with_name(__templates__[0] + ".py")
 
 
-def build(D: int, rotation: bool, tc_model: bool, allpairs: bool):
+def variant_source(D: int, rotation: bool, tc_model: bool, allpairs: bool, law: str) -> str:
+    """The template with its flags set; refuses if a flag line is not found exactly once."""
+    text = TEMPLATE.read_text()
+    flags = {"THREE_D": D == 3, "ROT": rotation, "TC": tc_model, "ALL": allpairs}
+    for name, value in flags.items():
+        line = f"{name} = False  # @flag"
+        if text.count(line) != 1:
+            raise RuntimeError(f"variant template {TEMPLATE}: the flag line '{line}' occurs "
+                               f"{text.count(line)} times, not once")
+        text = text.replace(line, f"{name} = {value}  # @flag")
+    line = 'LAW = "constant_restitution"  # @law'
+    if text.count(line) != 1:
+        raise RuntimeError(f"variant template {TEMPLATE}: the law line '{line}' is missing")
+    if law not in COLLISION_FUNCTIONS:
+        raise RuntimeError(f"unknown collision law {law!r}")
+    return text.replace(line, f"LAW = {law!r}  # @law")
+
+
+def build(D: int, rotation: bool, tc_model: bool, allpairs: bool,
+          law: str = "constant_restitution") -> Kernels:
     """The event loop for one combination of compile-time effects (cached per process; numba
     caches the machine code on disk across processes)."""
-    key = (D, rotation, tc_model, allpairs)
+    key = (D, rotation, tc_model, allpairs, law)
     if key in _CACHE:
         return _CACHE[key]
-    flags = {"THREE_D": D == 3, "ROT": rotation, "TC": tc_model, "ALL": allpairs}
-    text = (Path(__file__).with_name("_variant.py")).read_text()
-    for name, value in flags.items():
-        text = text.replace(f"{name} = False  # @flag", f"{name} = {value}  # @flag", 1)
-    tag = "".join("1" if v else "0" for v in flags.values())
-    folder = Path(numba.config.CACHE_DIR or Path(__file__).parent / "__pycache__")
+    text = variant_source(D, rotation, tc_model, allpairs, law)
+    tag = "".join("1" if v else "0" for v in key[:4]) + f"_{law}"
+    folder = cache_folder(__name__.rpartition(".")[0] + "._variant")
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"roughgas_variant_{tag}.py"
+    path = folder / f"{VARIANT_PREFIX}{tag}.py"
     if not path.exists() or path.read_text() != text:
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(text)
         os.replace(tmp, path)
-    import importlib.util
-    import sys
-    spec = importlib.util.spec_from_file_location(f"roughgas_variant_{tag}", path)
+    register_generated(path, __name__.rpartition(".")[0] + "._variant")
+    spec = importlib.util.spec_from_file_location(f"{VARIANT_PREFIX}{tag}", path)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = mod
     spec.loader.exec_module(mod)
-    kern = (mod.run_events, mod.predict_all)
+    kern = Kernels(run_events=mod.run_events, predict_all=mod.predict_all)
     _CACHE[key] = kern
     return kern

@@ -26,6 +26,11 @@ import statistics
 import sys
 import time
 
+from .core.scene import scene_from_dict
+from .engines import engine_class
+from .errors import UsageError
+from .runner import sample_row
+
 DEFAULT_CASES = [
     # (engine, dimension, particles, volume_fraction, restitution, tangential_restitution,
     #  collisions, contact_time, observables)
@@ -47,11 +52,11 @@ JSON_KEYS = ("dimension", "particles", "volume_fraction", "restitution", "tangen
              "collisions", "seconds", "collisions_per_second", "peak_rss_bytes", "compile_seconds")
 
 
-def _seconds_per_sample(e, repeat=21):
+def _seconds_per_sample(e, sc, repeat=21):
     ts = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        e.sample(0.0)
+        sample_row(e, sc, e.time, 1.0)
         ts.append(time.perf_counter() - t0)
     return statistics.median(ts)
 
@@ -59,7 +64,6 @@ def _seconds_per_sample(e, repeat=21):
 def case_scene(engine, dim, N, rho, r, beta, collisions, tc, observables):
     """The scene of a case, from the whole case tuple (engine and collisions are not part of
     it); a SceneError names what is wrong with it."""
-    from roughgas.scene import scene_from_dict
     return scene_from_dict(dict(dimension=dim, particles=N, volume_fraction=rho, restitution=r,
                                 tangential_restitution=beta, equilibration=10, contact_time=tc,
                                 observables=list(observables),
@@ -68,41 +72,25 @@ def case_scene(engine, dim, N, rho, r, beta, collisions, tc, observables):
 
 def _case(engine, dim, N, rho, r, beta, collisions, tc, observables, queue):
     sc = case_scene(engine, dim, N, rho, r, beta, collisions, tc, observables)
-    if engine == "fast":
-        import fast
-        e = fast.FastEngine(sc)
-        e.tau_per_t = 1.0
-        e.start()
-        compile_s = e.compile_seconds
-        # in CHUNKS pieces (which changes no event): the median rate of a piece is less
-        # exposed to interference than the rate of the whole
-        chunk_rates, seconds = [], 0.0
-        for k in range(1, CHUNKS + 1):
-            n0 = int(e.ncoll[0])
-            t0 = time.perf_counter()
-            e._advance(math.inf, collisions * k // CHUNKS, e.coef, sc.contact_time)
-            dt = time.perf_counter() - t0
-            seconds += dt
-            if int(e.ncoll[0]) > n0:
-                chunk_rates.append((int(e.ncoll[0]) - n0) / dt)
-        done = int(e.ncoll[0])
-        counters = dict(zip(fast.engine.COUNTER_NAMES, (int(c) for c in e.cnt)))
-        state_bytes = e.state_nbytes()
-        per_sample = _seconds_per_sample(e)
-    else:
-        import reference
-        e = reference.ReferenceEngine(sc)
-        e.start()
-        compile_s = 0.0
+    e = engine_class(engine)(sc)
+    e.start()
+    compile_s = e.compile_seconds
+    # in CHUNKS pieces (which changes no event): the median rate of a piece is less exposed
+    # to interference than the rate of the whole
+    chunk_rates, seconds = [], 0.0
+    pieces = CHUNKS if engine == "fast" else 1
+    for k in range(1, pieces + 1):
+        n0 = e.collisions
         t0 = time.perf_counter()
-        done = 0
-        while done < collisions:
-            done += e.step()
-        seconds = time.perf_counter() - t0
-        counters = dict(e.counters)
-        chunk_rates = []
-        state_bytes = math.nan
-        per_sample = math.nan
+        e.advance(math.inf, collisions * k // pieces)
+        dt = time.perf_counter() - t0
+        seconds += dt
+        if e.collisions > n0 and engine == "fast":
+            chunk_rates.append((e.collisions - n0) / dt)
+    done = e.collisions
+    counters = e.counters()
+    state_bytes = e.state_nbytes()
+    per_sample = _seconds_per_sample(e, sc)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     out = dict(engine=engine, dimension=dim, particles=N, volume_fraction=rho, restitution=r,
                tangential_restitution=beta, collisions=done, seconds=seconds,
@@ -143,7 +131,6 @@ def main(args) -> int:
     else:
         cases = DEFAULT_CASES
     if args.repeat < 1:
-        from roughgas.cli import UsageError
         raise UsageError(f"--repeat must be at least 1, not {args.repeat}")
     for case in cases:
         case_scene(*case)  # a wrong option fails here, in one line, before any process starts

@@ -8,46 +8,28 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from reference.initial import InvalidStateError
-
-from .runner import InelasticCollapse, Interrupted
-from .scene import SceneError, load_scene
-
-ENGINES = ("fast", "reference")
-
-
-class UsageError(Exception):
-    """A user error: printed as one line, exit code 2."""
-
-
-def default_scene_path() -> Path:
-    """The small embedded default scene (2D, N = 198, rho = 0.25, r = 0.99, beta = 0)."""
-    return Path(str(resources.files("roughgas") / "scenes" / "default.toml"))
+from . import theory
+from .api import default_scene_path
+from ._version import __version__
+from .core.initial import InvalidStateError
+from .core.scene import SceneError, load_scene
+from .engines import ENGINES, UnknownEngine, engine_class
+from .runner import (CHECKPOINT, CheckpointError, InelasticCollapse, Interrupted, OutputError,
+                     Runner, load_checkpoint)
+from .core.trajectory import write_atomic
 
 
-def get_engine(name: str):
-    if name == "reference":
-        import reference
-        return reference.run
-    if name == "fast":
-        try:
-            import fast
-            return fast.run
-        except (ImportError, AttributeError):
-            raise UsageError("the fast engine is not available in this version; use --engine reference")
-    raise UsageError(f"unknown engine {name!r}; choose one of {', '.join(ENGINES)}")
+from .errors import UsageError
 
 
 def theory_deviation(traj) -> dict:
     """Largest relative deviation of the sampled T and R from the theory (exact solver), over
     the samples after the first collision per particle (before it, a handful of collisions
     cannot represent an average)."""
-    import theory
     sc = traj.scene
     df = traj.samples[traj.samples["collisions_per_particle"] >= 1.0]
     if len(df) < 2:
@@ -79,8 +61,13 @@ def _summary(traj, out: Path):
     m = traj.metadata
     dev = theory_deviation(traj)
     last = traj.samples.iloc[-1]
-    timing = (f"{m['run_seconds']:.2f} s run + {m['compile_seconds']:.2f} s compile"
-              if "run_seconds" in m else f"{m['wall_seconds']:.2f} s")
+    if m.get("resumed"):
+        n = m["collisions_this_part"]
+        rate = n / m["run_seconds"] if m["run_seconds"] > 0 else math.inf
+        timing = (f"{m['run_seconds']:.2f} s for the resumed part ({n} collisions, {rate:.3g} "
+                  f"collisions/s; {m['counters']['collisions']} in all)")
+    else:
+        timing = f"{m['run_seconds']:.2f} s run + {m['compile_seconds']:.2f} s compile"
     print(f"{m['counters']['collisions']} collisions in {timing} "
           f"(stopped by {m['stopped_by']}); last sample: tau = {last['tau']:.4g}, "
           f"T = {last['T']:.4g}, R = {last['R']:.4g}")
@@ -91,23 +78,18 @@ def _summary(traj, out: Path):
 
 
 def _run_one(sc, out: Path, args, resume=None) -> int:
-    from .runner import CHECKPOINT, Interrupted, Runner
-    from .trajectory import write_atomic
-    if args.engine == "reference" and args.checkpoint_every:
-        raise UsageError("--checkpoint-every needs the fast engine (the reference engine is the "
-                         "specification, for short runs)")
     if resume is None:
         write_atomic(out / "scene.toml", sc.to_toml())
-    if args.engine == "reference":
-        traj = get_engine("reference")(sc)
-    else:
-        runner = Runner(sc, out, progress=(not args.quiet) and sys.stderr.isatty(),
-                        checkpoint_every=args.checkpoint_every)
-        try:
-            traj = runner.run(resume)
-        except Interrupted as e:
-            print(f"roughgas: {e}", file=sys.stderr)
-            return 130
+    runner = Runner(sc, out, progress=(not args.quiet) and sys.stderr.isatty(),
+                    checkpoint_every=args.checkpoint_every, engine=args.engine)
+    try:
+        traj = runner.run(resume)
+    except Interrupted as e:
+        print(f"roughgas: {e}", file=sys.stderr)
+        return 130
+    except InelasticCollapse as e:
+        e.trajectory.write(out)
+        raise
     traj.write(out)
     (out / CHECKPOINT).unlink(missing_ok=True)
     if not args.quiet:
@@ -119,7 +101,7 @@ def cmd_run(args) -> int:
     path = Path(args.scene) if args.scene else default_scene_path()
     sc = load_scene(path, args.set)
     out = Path(args.out) if args.out else Path("out") / path.stem
-    get_engine(args.engine)
+    engine_class(args.engine)
     _prepare_out(out, args.force)
     if not args.quiet:
         print(f"roughgas: {args.engine} engine, {sc.dimension}D, N = {sc.particles}, "
@@ -144,13 +126,12 @@ def cmd_run(args) -> int:
 
 
 def cmd_resume(args) -> int:
-    from .runner import CheckpointError, load_checkpoint
     out = Path(args.dir)
     try:
         ck = load_checkpoint(out)
     except CheckpointError as e:
         raise UsageError(str(e))
-    args.engine, args.checkpoint_every = "fast", args.checkpoint_every
+    args.engine = ck["engine"]
     return _run_one(ck["scene"], out, args, resume=ck)
 
 
@@ -172,7 +153,6 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_theory(args) -> int:
-    import theory
     if not (args.tau_max > 0 and math.isfinite(args.tau_max)):
         raise UsageError(f"--tau-max must be a positive number, got {args.tau_max}")
     if args.points < 2:
@@ -200,7 +180,7 @@ def cmd_scene(args) -> int:
 
 def cmd_hard_cases(args) -> int:
     import pandas as pd
-    from verification.hard_cases import CASES, run_catalogue
+    from roughgas.verification.hard_cases import CASES, run_catalogue
     names = args.case or None
     for n in names or ():
         if n not in CASES:
@@ -214,8 +194,13 @@ def cmd_hard_cases(args) -> int:
     return 0 if bool(df["passed"].all()) else 1
 
 
+def cmd_bench(args) -> int:
+    from .bench import main as bench_main
+    return bench_main(args)
+
+
 def cmd_report(args) -> int:
-    from verification.report import build_report
+    from roughgas.verification.report import build_report
     build_report(args.scale, args.out, log=(lambda m: None) if args.quiet else
                  (lambda m: print(m, file=sys.stderr)), jobs=args.jobs)
     return 0
@@ -227,7 +212,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="run a scene (default: the small embedded scene)")
     r.add_argument("scene", nargs="?", help="scene TOML file (default: embedded default)")
-    r.add_argument("--engine", choices=ENGINES, default="fast")
+    r.add_argument("--engine", choices=list(ENGINES), default="fast",
+                   help="the engine (default: fast; reference: the slow, readable specification)")
     r.add_argument("--out", help="output folder (default: out/<scene name>)")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene field, e.g. --set restitution=0.6 --set stop.temperature=1e-4")
@@ -268,7 +254,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.set_defaults(func=cmd_theory)
 
     b = sub.add_parser("bench", help="collisions per second on fixed work (one JSON line per case)")
-    b.add_argument("--engine", choices=ENGINES, default="fast")
+    b.add_argument("--engine", choices=list(ENGINES), default="fast")
     b.add_argument("--dim", type=int, choices=(2, 3))
     b.add_argument("--particles", type=int)
     b.add_argument("--volume-fraction", type=float, default=0.25)
@@ -279,7 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--observables", nargs="*", default=[], help="observables to sample, e.g. kurtosis")
     b.add_argument("--repeat", type=int, default=1, help="runs per case; the median is reported")
     b.add_argument("--json", action="store_true", help="print only the JSON lines")
-    b.set_defaults(func=lambda a: __import__("roughgas.bench", fromlist=["main"]).main(a))
+    b.set_defaults(func=cmd_bench)
 
     rp = sub.add_parser("report", help="the verification report (report.md, report.html, figures)")
     rp.add_argument("--scale", choices=("quick", "paper", "smoke"), default="quick",
@@ -306,7 +292,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (SceneError, UsageError, InvalidStateError) as e:
+    except (SceneError, UsageError, InvalidStateError, UnknownEngine, OutputError) as e:
         print(f"roughgas: error: {e}", file=sys.stderr)
         return 2
     except InelasticCollapse as e:

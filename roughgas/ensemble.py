@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .scene import Scene, SceneError, load_scene, scene_from_dict
-from .trajectory import write_atomic
+from .core.scene import Scene, SceneError, load_scene, scene_from_dict
+from .core.trajectory import write_atomic
+from .runner import CHECKPOINT, InelasticCollapse, Runner, load_checkpoint
 
 __all__ = ["parse_seeds", "run_task", "run_tasks", "ensemble_table", "run_ensemble",
            "load_sweep", "run_sweep"]
@@ -56,18 +57,16 @@ def run_task(scene_dict: dict, out_dir: str, engine: str = "fast",
         return out_dir
     sc = scene_from_dict(scene_dict)
     out.mkdir(parents=True, exist_ok=True)
-    if engine == "fast":
-        from .runner import CHECKPOINT, Runner, load_checkpoint
-        resume = load_checkpoint(out) if (out / CHECKPOINT).exists() else None
-        if resume is None:
-            write_atomic(out / "scene.toml", sc.to_toml())
-        traj = Runner(sc, out, checkpoint_every=checkpoint_every).run(resume)
-        traj.write(out)
-        (out / CHECKPOINT).unlink(missing_ok=True)
-    else:
-        import reference
+    resume = load_checkpoint(out) if (out / CHECKPOINT).exists() else None
+    if resume is None:
         write_atomic(out / "scene.toml", sc.to_toml())
-        reference.run(sc).write(out)
+    try:
+        traj = Runner(sc, out, checkpoint_every=checkpoint_every, engine=engine).run(resume)
+    except InelasticCollapse as e:
+        e.trajectory.write(out)
+        raise
+    traj.write(out)
+    (out / CHECKPOINT).unlink(missing_ok=True)
     return out_dir
 
 

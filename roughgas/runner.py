@@ -1,15 +1,17 @@
-"""Long runs users can trust: progress, checkpoints, interrupt and resume.
+"""Long runs users can trust: samples, stop conditions, progress, checkpoints, interrupt and
+resume, collapse detection and metadata, for every engine.
 
-One abstraction: :class:`Runner` drives a :class:`fast.FastEngine` through the scene's sample
-times in chunks of collisions.  Chunking changes nothing in the event sequence (the compiled
-loop stops right after a collision and goes on from there), but lets the runner show progress,
-write checkpoints and answer Ctrl-C within a fraction of a second.
+One abstraction: :class:`Runner` drives any engine of the registry (:mod:`roughgas.engines`)
+through the scene's sample times, in chunks of collisions, using only the engine interface of
+:mod:`roughgas.core.engine`.  Chunking changes nothing in the event sequence (an engine stops
+right after a collision and goes on from there), but lets the runner show progress, write
+checkpoints and answer Ctrl-C within a fraction of a second.
 
-A checkpoint (``DIR/checkpoint.npz``, written atomically) holds the complete state: every
-array of the engine (positions, velocities, spins, clocks, partners, cells, image counters,
-collision counters, the event queue), the samples so far, the scene, and the version and source
-fingerprint of the compiled kernels.  Resuming from it continues the very same event sequence,
-so a resumed run writes the same energies.csv, bit for bit, as an uninterrupted one.
+A checkpoint (``DIR/checkpoint.npz``, written atomically) is the engine's whole state (every
+array of :attr:`Engine.state`, the event queue included) with a schema version, the samples so
+far, the scene, the engine's name, and the fingerprint of the code that computed it.  Resuming
+from it continues the very same event sequence, so a resumed run writes the same energies.csv,
+bit for bit, as an uninterrupted one.
 """
 from __future__ import annotations
 
@@ -19,21 +21,27 @@ import math
 import os
 import signal
 import sys
+import threading
 import time as _time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-import theory
-from fast.engine import STATE_ARRAYS
-from .scene import Scene, SceneError, scene_from_dict
-from .trajectory import BASE_COLUMNS, Trajectory, versions
+from . import theory
+from ._version import __version__
+from .core import sources
+from .core.engine import STATE_SCHEMA, Engine, StateMismatch, Status, state_from_arrays, state_to_arrays
+from .core.initial import check_state
+from .core.observables import OBSERVABLES, temperatures
+from .core.scene import Scene, SceneError, load_scene, scene_from_dict
+from .core.trajectory import BASE_COLUMNS, Trajectory, versions
+from .engines import engine_class
 
-__all__ = ["Runner", "CheckpointError", "Interrupted", "load_checkpoint", "CHECKPOINT"]
+__all__ = ["run", "Runner", "CheckpointError", "Interrupted", "InelasticCollapse", "OutputError",
+           "load_checkpoint", "code_fingerprint", "CHECKPOINT"]
 
 CHECKPOINT = "checkpoint.npz"
-ENGINE_ARRAYS = STATE_ARRAYS  # the whole state of the fast engine, event queue included
 
 
 class CheckpointError(Exception):
@@ -42,7 +50,17 @@ class CheckpointError(Exception):
 
 class InelasticCollapse(RuntimeError):
     """The event rate diverges: a few particles collide ever faster (Sec. IV).  The message
-    names the particles and the rate; the t_c model (contact_time > 0) avoids it."""
+    names the particles and the rate; the t_c model (contact_time > 0) avoids it.  The samples
+    taken before it are in :attr:`trajectory`."""
+
+    def __init__(self, message, trajectory=None):
+        super().__init__(message)
+        self.trajectory = trajectory
+
+
+class OutputError(OSError):
+    """The output folder cannot be written any more; the message says where the last
+    checkpoint is."""
 
 
 class Interrupted(Exception):
@@ -54,67 +72,87 @@ class Interrupted(Exception):
         self.path = path
 
 
-def _version_tag() -> dict:
-    import roughgas
-    from fast import kernels
-    return {"roughgas_version": roughgas.__version__, "kernel_fingerprint": kernels.SOURCE_FINGERPRINT}
+def code_fingerprint(engine: str | type) -> str:
+    """A hash of the sources of an engine and of everything it imports: a run or checkpoint of
+    another fingerprint may hold other events."""
+    cls = engine_class(engine) if isinstance(engine, str) else engine
+    return sources.fingerprint([cls.__module__])
+
+
+def sample_row(engine: Engine, scene: Scene, t: float, tau_per_t: float) -> list:
+    """One row of energies.csv at time t: t, tau, T, R, collisions per particle, then the
+    observables the scene asks for, in its order."""
+    snap = engine.snapshot(t)
+    T, R = temperatures(snap, scene)
+    row = [t, tau_per_t * t, T, R, 2.0 * engine.collisions / engine.N]
+    row.extend(OBSERVABLES[name].function(snap, scene) for name in scene.observables)
+    return row
 
 
 class Runner:
-    """Runs one scene with the fast engine; see the module docstring.
+    """Runs one scene with one engine; see the module docstring.
 
     Order of operations of :meth:`run`: start (equilibrate, quench) or restore a checkpoint;
-    then for each sample time: advance in chunks of collisions (after each chunk: a
-    checkpoint if one is due, progress, Ctrl-C); take the sample; check the stop conditions."""
+    then for each sample time: advance in chunks of collisions (after each chunk: collapse
+    check, a checkpoint if one is due, Ctrl-C, progress); take the sample; check the stop
+    conditions; last, the trajectory with the run's metadata."""
 
     def __init__(self, scene: Scene, out_dir: Path | None = None, progress: bool = False,
-                 checkpoint_every: float | None = None, engine=None):
-        import fast
+                 checkpoint_every: float | None = None, engine: str | Engine = "fast"):
         self.scene = scene
         self.out = Path(out_dir) if out_dir is not None else None
         self.progress = progress
         self.checkpoint_every = checkpoint_every
-        self.engine = engine if engine is not None else fast.FastEngine(scene)
+        self.engine = engine_class(engine)(scene) if isinstance(engine, str) else engine
         self._interrupt = False
+        self._in_loop = False
         self._interrupt_after = int(os.environ.get("ROUGHGAS_INTERRUPT_AFTER", "0") or 0)
+        self._last_checkpoint: Path | None = None
 
     # ---- checkpoints --------------------------------------------------------------------------
     def _checkpoint(self, k: int, rows: list, wall: float) -> Path:
         e = self.engine
-        arrays = {name: getattr(e, name) for name in ENGINE_ARRAYS}
-        meta = {**_version_tag(), "scene": self.scene.to_dict(), "next_sample": k,
-                "rows": rows, "wall_seconds": wall, "compile_seconds": e.compile_seconds,
-                "equilibration_collisions": e.equilibration_collisions}
+        meta = {"schema": STATE_SCHEMA, "engine": e.name, "roughgas_version": __version__,
+                "code_fingerprint": code_fingerprint(type(e)), "scene": self.scene.to_dict(),
+                "next_sample": k, "rows": rows, "wall_seconds": wall,
+                "compile_seconds": e.compile_seconds}
         buf = io.BytesIO()
-        np.savez(buf, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8), **arrays)
+        np.savez(buf, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8),
+                 **state_to_arrays(e.state))
         path = self.out / CHECKPOINT
         tmp = path.with_name(f".{CHECKPOINT}.tmp")
-        tmp.write_bytes(buf.getvalue())
-        os.replace(tmp, path)
+        try:
+            tmp.write_bytes(buf.getvalue())
+            os.replace(tmp, path)
+        except OSError as ex:
+            where = (f"the last checkpoint is {self._last_checkpoint} (continue with 'roughgas "
+                     f"resume {self.out}')" if self._last_checkpoint else "no checkpoint was written")
+            raise OutputError(f"cannot write the checkpoint {path}: {ex.strerror or ex}; {where}") from None
+        self._last_checkpoint = path
         return path
 
     def _restore(self, ck: dict):
         e = self.engine
-        for name in ENGINE_ARRAYS:
-            setattr(e, name, ck["arrays"][name].copy())
-        e.tau_per_t = theory.tau_from_t(self.scene.dimension, self.scene.volume_fraction, 1.0)
+        if ck["meta"].get("engine") != e.name:
+            raise CheckpointError(f"the checkpoint is of the {ck['meta'].get('engine')} engine, "
+                                  f"not of the {e.name} engine")
+        try:
+            e.restore(state_from_arrays(e.state, ck["arrays"]))
+        except StateMismatch as ex:
+            raise CheckpointError(f"checkpoint does not fit its scene: {ex}") from None
         e.compile_seconds = ck["meta"]["compile_seconds"]
-        e.equilibration_collisions = ck["meta"]["equilibration_collisions"]
         # the state must be valid before the first event: positions at a common time
-        from reference.initial import check_state
-        pos = e.x + e.v * (e.now[0] - e.clock)
-        pos -= e.L * np.floor(pos / e.L)
-        pos[pos >= e.L] -= e.L
-        check_state(e.L, pos.T, e.v.T, e.spin.T if e.spin.size else None)
+        snap = e.snapshot()
+        check_state(e.L, snap.positions, snap.velocities, snap.spins)
 
     # ---- the run ------------------------------------------------------------------------------
     def run(self, resume: dict | None = None) -> Trajectory:
-        import fast.kernels as K
         sc, e = self.scene, self.engine
         wall0 = _time.perf_counter()
-        e.tau_per_t = theory.tau_from_t(sc.dimension, sc.volume_fraction, 1.0)
-        # Ctrl-C from here on sets a flag; the run answers it at the next chunk boundary
-        old = signal.signal(signal.SIGINT, self._on_sigint) if self._main_thread() else None
+        tau_per_t = theory.tau_from_t(sc.dimension, sc.volume_fraction, 1.0)
+        # Ctrl-C: while starting (compiling, equilibrating) it interrupts at once; in the event
+        # loop it sets a flag that is answered at the next chunk boundary
+        old = signal.signal(signal.SIGINT, self._on_sigint) if _main_thread() else None
         if resume is None:
             e.start()
             k, rows, wall_before = 0, [], 0.0
@@ -122,45 +160,52 @@ class Runner:
             self._restore(resume)
             k, rows = resume["meta"]["next_sample"], [list(r) for r in resume["meta"]["rows"]]
             wall_before = resume["meta"]["wall_seconds"]
+            if self.out is not None and (self.out / CHECKPOINT).exists():
+                self._last_checkpoint = self.out / CHECKPOINT
         times = sc.sample_times()
         max_coll = int(math.ceil(sc.stop.collisions_per_particle * e.N / 2.0))
         every = None
         if self.checkpoint_every:
             every = max(1, int(round(self.checkpoint_every * e.N / 2.0)))
-        next_ck = (int(e.ncoll[0]) // every + 1) * every if every else None
+        next_ck = (e.collisions // every + 1) * every if every else None
         chunk, stopped = 4096, "time"
         last_show, run0 = 0.0, _time.perf_counter()
-        n0 = int(e.ncoll[0])
+        n0 = e.collisions
         G = theory.time_scale(sc.dimension, sc.volume_fraction)
-        ev0, n_chunk0, t_chunk0 = e.ev.copy(), n0, float(e.now[0])
+        ev0, n_chunk0, t_chunk0 = e.collisions_by_particle(), n0, e.time
+        self._in_loop = True
         try:
             while k < len(times):
-                target = min(max_coll, int(e.ncoll[0]) + chunk)
+                target = min(max_coll, e.collisions + chunk)
                 if next_ck is not None:
                     target = min(target, next_ck)
                 c0 = _time.perf_counter()
-                st = e._advance(times[k], target, e.coef, sc.contact_time)
+                st = e.advance(times[k], target)
                 dt = _time.perf_counter() - c0
-                if st == K.NO_EVENTS:
+                if st == Status.NO_EVENTS:
                     raise RuntimeError("no further event: every pair recedes forever")
-                if st == K.REACHED_COLLISIONS:
-                    if int(e.ncoll[0]) >= max_coll:
+                if st == Status.REACHED_COLLISIONS:
+                    if e.collisions >= max_coll:
                         stopped = "collisions_per_particle"
                         break
                     chunk = int(min(max(1024, chunk * (0.25 / dt if dt > 0 else 2)), 1 << 22))
-                    if int(e.ncoll[0]) - n_chunk0 >= 1024:
-                        self._check_collapse(ev0, n_chunk0, t_chunk0, G)
-                        ev0, n_chunk0, t_chunk0 = e.ev.copy(), int(e.ncoll[0]), float(e.now[0])
+                    if e.collisions - n_chunk0 >= 1024:
+                        message = self._collapse(ev0, n_chunk0, t_chunk0, G)
+                        if message:
+                            meta = self._metadata("inelastic_collapse", resume, wall_before, wall0, run0)
+                            meta["collapse"] = message
+                            raise InelasticCollapse(message, self._trajectory(rows, meta))
+                        ev0, n_chunk0, t_chunk0 = e.collisions_by_particle(), e.collisions, e.time
                 else:
-                    rows.append(e.sample(times[k]))
+                    rows.append(sample_row(e, sc, times[k], tau_per_t))
                     k += 1
                     if rows[-1][2] <= sc.stop.temperature:
                         stopped = "temperature"
                         break
-                if next_ck is not None and int(e.ncoll[0]) >= next_ck:
+                if next_ck is not None and e.collisions >= next_ck:
                     self._checkpoint(k, rows, wall_before + _time.perf_counter() - wall0)
                     next_ck += every
-                if self._interrupt_after and int(e.ncoll[0]) >= self._interrupt_after:
+                if self._interrupt_after and e.collisions >= self._interrupt_after:
                     self._interrupt = True
                 if self._interrupt:
                     if self.out is None:
@@ -169,60 +214,60 @@ class Runner:
                 now = _time.perf_counter()
                 if self.progress and now - last_show > 0.5:
                     last_show = now
-                    self._show(rows, times[k] if k < len(times) else times[-1], max_coll,
-                               (int(e.ncoll[0]) - n0) / max(now - run0, 1e-9))
+                    self._show(rows, max_coll, (e.collisions - n0) / max(now - run0, 1e-9), tau_per_t)
         finally:
+            self._in_loop = False
             if old is not None:
                 signal.signal(signal.SIGINT, old)
             if self.progress:
                 sys.stderr.write("\r\033[K")
                 sys.stderr.flush()
-        run_seconds = _time.perf_counter() - run0
-        counters = dict(zip(__import__("fast").engine.COUNTER_NAMES, (int(c) for c in e.cnt)))
-        counters["equilibration_collisions"] = e.equilibration_collisions
-        meta = {"engine": "fast", "seed": sc.seed, "effects": sc.effects().as_dict(),
-                "compiled_variant": e.variant, "stopped_by": stopped, "counters": counters,
-                "final_time": float(e.now[0]), "compile_seconds": e.compile_seconds,
-                "run_seconds": run_seconds, "resumed": resume is not None,
-                "wall_seconds": wall_before + _time.perf_counter() - wall0,
-                **versions(), **_version_tag()}
-        columns = list(BASE_COLUMNS) + list(sc.observables)
-        return Trajectory(pd.DataFrame(rows, columns=columns), sc, meta)
+        return self._trajectory(rows, self._metadata(stopped, resume, wall_before, wall0, run0))
 
-    def _check_collapse(self, ev0, n0, t0, G):
-        """Inelastic collapse: K collisions in less than 1e-6 of the time the Enskog rate at the
-        current temperature needs for them (2 K / (N nu_E), nu_E = G T^(1/2) / 2)."""
+    def _metadata(self, stopped, resume, wall_before, wall0, run0) -> dict:
         e = self.engine
-        K = int(e.ncoll[0]) - n0
-        dt = float(e.now[0]) - t0
-        T, _ = e.temperatures()
+        resumed_collisions = e.collisions - (resume["arrays_collisions"] if resume else 0)
+        return {**e.metadata(), "stopped_by": stopped, "run_seconds": _time.perf_counter() - run0,
+                "resumed": resume is not None, "collisions_this_part": resumed_collisions,
+                "wall_seconds": wall_before + _time.perf_counter() - wall0,
+                "code_fingerprint": code_fingerprint(type(e)), **versions()}
+
+    def _trajectory(self, rows, meta) -> Trajectory:
+        columns = list(BASE_COLUMNS) + list(self.scene.observables)
+        return Trajectory(pd.DataFrame(rows, columns=columns), self.scene, meta)
+
+    def _collapse(self, ev0, n0, t0, G) -> str | None:
+        """Inelastic collapse: K collisions in less than 1e-6 of the time the Enskog rate at the
+        current temperature needs for them (2 K / (N nu_E), nu_E = G T^(1/2) / 2).  Returns the
+        message naming the particles, or None."""
+        e = self.engine
+        K = e.collisions - n0
+        dt = e.time - t0
+        T, _ = temperatures(e.snapshot(), self.scene)
         expected = 2.0 * K / (e.N * 0.5 * G * math.sqrt(T)) if T > 0 else math.inf
-        if dt < 1e-6 * expected:
-            d = e.ev - ev0
-            top = np.argsort(d)[::-1][:8]
-            top = [int(i) for i in top if d[i] > 0]
-            share = float(np.sum(d[top])) / (2 * K)
-            rate = K / dt if dt > 0 else math.inf
-            raise InelasticCollapse(
-                f"inelastic collapse: particles {', '.join(map(str, top))} took part in "
+        if not dt < 1e-6 * expected:
+            return None
+        d = e.collisions_by_particle() - ev0
+        top = np.argsort(d)[::-1][:8]
+        top = [int(i) for i in top if d[i] > 0]
+        share = float(np.sum(d[top])) / (2 * K)
+        rate = K / dt if dt > 0 else math.inf
+        return (f"inelastic collapse: particles {', '.join(map(str, top))} took part in "
                 f"{100 * share:.0f}% of the last {K} collisions, which took {dt:.3g} time units "
-                f"at t = {float(e.now[0]):.6g} (event rate {rate:.3g} per unit time, "
+                f"at t = {e.time:.6g} (event rate {rate:.3g} per unit time, "
                 f"{expected / dt if dt > 0 else math.inf:.3g} times the Enskog rate); "
                 f"the t_c model (scene field contact_time > 0) avoids it")
 
-    @staticmethod
-    def _main_thread() -> bool:
-        import threading
-        return threading.current_thread() is threading.main_thread()
-
     def _on_sigint(self, signum, frame):
+        if not self._in_loop:
+            raise KeyboardInterrupt
         self._interrupt = True
 
-    def _show(self, rows, t_next, max_coll, rate):
+    def _show(self, rows, max_coll, rate, tau_per_t):
         e, sc = self.engine, self.scene
-        n = int(e.ncoll[0])
+        n = e.collisions
         T = rows[-1][2] if rows else 1.0
-        t = float(e.now[0])
+        t = e.time
         eta = (max_coll - n) / rate if rate > 0 else math.inf
         if len(rows) >= 3 and rows[-1][2] < rows[-3][2] and sc.stop.temperature < T:
             # extrapolate ln T in collisions from the last samples
@@ -232,14 +277,29 @@ class Runner:
                 eta = min(eta, math.log(T / sc.stop.temperature) / dlnT * dcoll / rate)
         eta_s = f"{eta:.0f} s" if math.isfinite(eta) else "?"
         sys.stderr.write(f"\r\033[K{n:,} collisions (c = {2 * n / e.N:.4g}), t = {t:.4g}, "
-                         f"tau = {e.tau_per_t * t:.4g}, T = {T:.4g}, {rate:.3g} collisions/s, "
+                         f"tau = {tau_per_t * t:.4g}, T = {T:.4g}, {rate:.3g} collisions/s, "
                          f"about {eta_s} left")
         sys.stderr.flush()
 
 
+def run(scene: Scene, engine: str | Engine = "fast", out_dir: str | Path | None = None,
+        progress: bool = False, checkpoint_every: float | None = None) -> Trajectory:
+    """Run one scene to its stop conditions and return the :class:`Trajectory`.
+
+    ``engine``: a registry name (``"fast"``, ``"reference"``) or an engine instance.  With
+    ``out_dir``, checkpoints (every ``checkpoint_every`` collisions per particle) and Ctrl-C
+    write ``out_dir/checkpoint.npz``; the trajectory itself is written by ``Trajectory.write``."""
+    return Runner(scene, out_dir, progress=progress, checkpoint_every=checkpoint_every,
+                  engine=engine).run()
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
 def load_checkpoint(out_dir: Path) -> dict:
-    """Read and check DIR/checkpoint.npz: version, kernel fingerprint, and the scene against
-    DIR/scene.toml.  Raises CheckpointError with the cause."""
+    """Read and check DIR/checkpoint.npz: schema, version, code fingerprint, and the scene
+    against DIR/scene.toml.  Raises CheckpointError with the cause."""
     out = Path(out_dir)
     path = out / CHECKPOINT
     if not path.exists():
@@ -251,24 +311,28 @@ def load_checkpoint(out_dir: Path) -> dict:
     except Exception as ex:  # noqa: BLE001 -- any failure to read means corrupt
         raise CheckpointError(f"checkpoint {path} is corrupt or not a roughgas checkpoint "
                               f"({type(ex).__name__})") from None
-    missing = [k for k in ENGINE_ARRAYS if k not in arrays]
-    if missing or not isinstance(meta, dict) or "scene" not in meta:
-        raise CheckpointError(f"checkpoint {path} is not a roughgas checkpoint "
-                              f"(missing {', '.join(missing[:3]) or 'metadata'})")
-    tag = _version_tag()
-    for key in ("roughgas_version", "kernel_fingerprint"):
-        if meta.get(key) != tag[key]:
+    if not isinstance(meta, dict) or "scene" not in meta or "engine" not in meta:
+        raise CheckpointError(f"checkpoint {path} is not a roughgas checkpoint (no metadata)")
+    if meta.get("schema") != STATE_SCHEMA:
+        raise CheckpointError(f"checkpoint {path} has state schema {meta.get('schema')!r}, this "
+                              f"version reads {STATE_SCHEMA}; rerun the scene with this version")
+    try:
+        fp = code_fingerprint(meta["engine"])
+    except ValueError as ex:
+        raise CheckpointError(f"checkpoint {path}: {ex}") from None
+    for key, now in (("roughgas_version", __version__), ("code_fingerprint", fp)):
+        if meta.get(key) != now:
             raise CheckpointError(f"checkpoint {path} was written by another version "
-                                  f"({key} {meta.get(key)!r}, this is {tag[key]!r}); "
+                                  f"({key} {meta.get(key)!r}, this is {now!r}); "
                                   "rerun the scene with this version")
     try:
         scene = scene_from_dict(meta["scene"])
     except SceneError as ex:
         raise CheckpointError(f"checkpoint {path} holds an invalid scene: {ex}") from None
     scene_file = out / "scene.toml"
-    if scene_file.exists():
-        from .scene import load_scene
-        if load_scene(scene_file) != scene:
-            raise CheckpointError(f"the scene in {scene_file} differs from the checkpoint's; "
-                                  "a checkpoint continues only the scene it was written for")
-    return {"meta": meta, "arrays": arrays, "scene": scene}
+    if scene_file.exists() and load_scene(scene_file) != scene:
+        raise CheckpointError(f"the scene in {scene_file} differs from the checkpoint's; "
+                              "a checkpoint continues only the scene it was written for")
+    n = arrays.get("ncoll", arrays.get("collisions"))
+    return {"meta": meta, "arrays": arrays, "scene": scene, "engine": meta["engine"],
+            "arrays_collisions": int(np.asarray(n).ravel()[0]) if n is not None else 0}

@@ -7,9 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import theory
-from reference import collide, physics
-from verification.montecarlo import hcs_constants_mc
+from roughgas import theory
+from roughgas.core import physics
+from roughgas.reference import collide
+from roughgas.verification.montecarlo import hcs_constants_mc
 
 A = 0.5
 comp = st.floats(-10.0, 10.0, allow_nan=False)

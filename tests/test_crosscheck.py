@@ -5,8 +5,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from roughgas.scene import scene_from_dict
-from verification.crosscheck import compare_engines
+from roughgas.core.scene import scene_from_dict
+from roughgas.verification.crosscheck import compare_engines
 
 COLLISIONS = 20_000
 CASES = {
@@ -58,8 +58,8 @@ def test_kernels_never_index_out_of_bounds(tmp_path):
     import subprocess
     import sys
     code = (
-        "from roughgas.scene import scene_from_dict\n"
-        "from verification.crosscheck import compare_engines\n"
+        "from roughgas.core.scene import scene_from_dict\n"
+        "from roughgas.verification.crosscheck import compare_engines\n"
         "for d in [dict(dimension=2, particles=100, volume_fraction=0.4, restitution=0.3,"
         " tangential_restitution=0.2, contact_time=0.01),"
         " dict(dimension=3, particles=4, volume_fraction=0.05, restitution=0.9,"

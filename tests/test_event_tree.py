@@ -9,7 +9,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fast import kernels as K
+from roughgas.fast import kernels as K
 
 # few distinct times, so that ties of time (and of infinity) are common
 times = st.sampled_from([0.0, 0.5, 1.0, 1.0, 2.0, math.inf])

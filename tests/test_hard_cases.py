@@ -2,7 +2,7 @@
 import pytest
 
 from roughgas.cli import main
-from verification.hard_cases import CASES, run_catalogue
+from roughgas.verification.hard_cases import CASES, run_catalogue
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -17,7 +17,13 @@ def test_collapse_is_a_clear_error_with_nonzero_exit(tmp_path, capsys):
                "--set", "tangential_restitution=-1", "--set", "stop.temperature=1e-6"])
     err = capsys.readouterr().err
     assert rc == 3 and "inelastic collapse" in err and "particles" in err
-    assert not (tmp_path / "c" / "energies.csv").exists()
+    # the samples taken before the collapse are kept, and run.json says how the run ended
+    import json
+    import pandas as pd
+    df = pd.read_csv(tmp_path / "c" / "energies.csv")
+    assert len(df) >= 1 and df["t"].iloc[0] == 0.0
+    meta = json.loads((tmp_path / "c" / "run.json").read_text())
+    assert meta["stopped_by"] == "inelastic_collapse" and "particles" in meta["collapse"]
 
 
 def test_hard_cases_command_prints_the_table(capsys):

@@ -4,9 +4,15 @@ import math
 import numpy as np
 import pytest
 
-import theory
-from reference import ReferenceEngine, run
-from roughgas.scene import scene_from_dict
+from roughgas import theory
+from roughgas.core.observables import temperatures
+from roughgas.reference import ReferenceEngine
+from roughgas.runner import run as _run
+
+
+def run(sc):
+    return _run(sc, engine="reference")
+from roughgas.core.scene import scene_from_dict
 
 
 def scene(**kw):
@@ -62,7 +68,7 @@ def test_elastic_runs_conserve_energy(dim, beta):
         n += e.step()
     assert abs(total_energy(e) / E0 - 1) <= 1e-11
     # E = (D/2) T + ((2D - 3)/2) R per particle, in the run's own observables
-    T, R = e.temperatures(e.state)
+    T, R = temperatures(e.snapshot(), e.scene)
     assert abs((dim / 2 * T + (2 * dim - 3) / 2 * R) / (dim / 2) - 1) <= 1e-11
 
 
@@ -146,14 +152,15 @@ def test_contact_time_model_makes_recent_colliders_elastic():
 def test_every_collision_loses_exactly_the_energy_of_the_rule(dim, beta):
     """The engine applies Eqs. (1)-(4) with the right normal and velocities: the energy change
     of each collision equals the exact formula of the pre-collision relative velocities."""
-    from reference import physics
+    from roughgas.core import physics
     e = ReferenceEngine(scene(dimension=dim, restitution=0.7, tangential_restitution=beta,
                               volume_fraction=0.25 if dim == 2 else 0.15))
     e.start()
     ledger = []
     original = e._collide
 
-    def checked(s, i, j, t, r, b):
+    def checked(s, i, j, t):
+        r, b = e.scene.restitution, e.scene.tangential_restitution
         E0 = total_energy(e)
         xi = s.pos[i] + s.vel[i] * (t - s.clock[i])
         xj = s.pos[j] + s.vel[j] * (t - s.clock[j])
@@ -165,7 +172,7 @@ def test_every_collision_loses_exactly_the_energy_of_the_rule(dim, beta):
         w = (s.spin[i] + s.spin[j]) * e.I / e.I
         vr = -0.5 * (w * np.array([-n[1], n[0]]) if dim == 2 else np.cross(w, n))
         gt = g - gn * n + vr
-        original(s, i, j, t, r, b)
+        original(s, i, j, t)
         dE = physics.collision_energy_change(gn * gn, gt @ gt, r, b, e.scene.q)
         ledger.append((total_energy(e) - E0 - dE) / E0)
 

@@ -1,7 +1,7 @@
 """The report builds end to end (on the tiny 'smoke' scale) with every section and figure."""
 import re
 
-from verification.report import build_report
+from roughgas.verification.report import build_report
 
 SECTIONS = ["Fig. 1", "Figs. 2-7", "Deviation from the theory", "Figs. 8-9", "The collision clock",
             "Pair correlation at contact", "Late-time ratio", "Cross-checks", "Hard cases",

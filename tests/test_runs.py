@@ -60,6 +60,11 @@ def test_ctrl_c_writes_a_checkpoint_and_resume_matches(tmp_path):
     """A real SIGINT to a real process: exit code 130 and a checkpoint; the resumed run writes
     the same energies.csv as an uninterrupted one."""
     a, b = tmp_path / "a", tmp_path / "b"
+    # the variant compiled and on disk first, so that 1.5 s after the start the run is in its
+    # event loop (a Ctrl-C during compilation is answered at once, with nothing to resume)
+    subprocess.run([sys.executable, "-m", "roughgas", "run", "--out", str(tmp_path / "warm"),
+                    "--quiet", "--set", "particles=300", "--set", "stop.collisions_per_particle=1"],
+                   check=True)
     p = _long_run(a)
     _wait_for(a / "scene.toml", p)
     time.sleep(1.5)

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from roughgas.scene import Scene, SceneError, load_scene, max_volume_fraction, scene_from_dict
+from roughgas.core.scene import Scene, SceneError, load_scene, max_volume_fraction, scene_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 

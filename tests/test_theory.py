@@ -6,8 +6,8 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-import theory
-from theory import asymptotics
+from roughgas import theory
+from roughgas.theory import asymptotics
 from conftest import rel_err
 
 SOLVERS = ("exact", "heyoka", "scipy")

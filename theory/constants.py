@@ -5,8 +5,7 @@ asymptotic ratio K = T/R; F = A - B/K of Eq. (18); the short-time slopes below E
 Eq. (21); alpha = 2C/A of the intermediate regime, Eq. (25); g(2a) of Eqs. (23) and (24) and the
 time scale G of Eqs. (14) and (20).
 
-Units (the project's only statement of them; see README): m = 1, diameter 2a = 1 (a = 1/2),
-k_B = 1, T_tr(0) = 1, time in units of 2a sqrt(m / T_tr(0)).
+Units: :mod:`roughgas.core.units` (m = 1, diameter 2a = 1, T_tr(0) = 1).
 
 The equations in the collision clock s (ds = T^(1/2) dtau) are linear, d/ds (T, R) = M (T, R) with
 
@@ -24,6 +23,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..core.units import RADIUS, _check_dim, default_inertia, number_density
+
 __all__ = [
     "UndefinedQuantityError",
     "HCSConstants",
@@ -40,15 +41,6 @@ class UndefinedQuantityError(ValueError):
     """A quantity of the theory that is undefined for the given parameters (never a NaN)."""
 
 
-def default_inertia(dim: int) -> float:
-    """q = I/(m a^2): 1/2 for homogeneous disks, 2/5 for homogeneous spheres (Sec. III A, B)."""
-    _check_dim(dim)
-    return 0.5 if dim == 2 else 0.4
-
-
-def _check_dim(dim):
-    if dim not in (2, 3):
-        raise ValueError(f"dimension must be 2 or 3, got {dim!r}")
 
 
 def _check_params(r, beta, q):
@@ -203,20 +195,13 @@ def contact_g(dim: int, volume_fraction: float) -> float:
     return (1.0 - rho / 2.0) / (1.0 - rho) ** 3
 
 
-def number_density(dim: int, volume_fraction: float) -> float:
-    """N/V from rho_2D = (N/V) pi a^2, rho_3D = (N/V)(4/3) pi a^3 with a = 1/2."""
-    _check_dim(dim)
-    a = 0.5
-    return volume_fraction / (math.pi * a * a) if dim == 2 else volume_fraction / (4.0 / 3.0 * math.pi * a ** 3)
-
-
 def time_scale(dim: int, volume_fraction: float) -> float:
     """G of Eq. (14) (2D: 8 a (N/V) sqrt(pi/m) g(2a)) or Eq. (20) (3D: 8 (2a)^2 (N/V) sqrt(pi/m) g(2a)).
 
     The Enskog collision frequency per particle is nu_E = G T_tr^(1/2) / 2 in both dimensions."""
     n = number_density(dim, volume_fraction)
     g = contact_g(dim, volume_fraction)
-    a = 0.5
+    a = RADIUS
     return 8.0 * a * n * math.sqrt(math.pi) * g if dim == 2 else 8.0 * (2 * a) ** 2 * n * math.sqrt(math.pi) * g
 
 

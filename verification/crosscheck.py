@@ -7,9 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-import fast
-import reference
-from roughgas.scene import Scene
+from ..core.scene import Scene
+from ..fast import FastEngine
+from ..reference import ReferenceEngine
+from ..runner import Runner
 
 
 @dataclass
@@ -31,12 +32,12 @@ def compare_engines(scene: Scene, collisions: int) -> CrossCheck:
     """Run both engines for the first `collisions` collisions after the quench and compare."""
     sc = scene.replace(stop={**scene.to_dict()["stop"],
                              "collisions_per_particle": 2.0 * collisions / scene.particles})
-    ref = reference.ReferenceEngine(sc)
-    tr_ref = ref.run(log_events=True)
-    fe = fast.FastEngine(sc, log_capacity=collisions)
-    tr_fast = fe.run()
+    ref = ReferenceEngine(sc, log_capacity=collisions)
+    tr_ref = Runner(sc, engine=ref).run()
+    fe = FastEngine(sc, log_capacity=collisions)
+    tr_fast = Runner(sc, engine=fe).run()
     fl = fe.event_log()
-    rl = ref.event_log
+    rl = ref.event_log()
     n = min(len(fl), len(rl))
     first, max_rel = None, 0.0
     for k in range(n):

@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-import theory
-from roughgas.scene import SceneError, max_volume_fraction, scene_from_dict
+from roughgas import theory
+from roughgas.core.scene import SceneError, max_volume_fraction, scene_from_dict
 
 __all__ = ["CASES", "run_catalogue", "Result"]
 
@@ -40,21 +40,21 @@ def _scene(**kw):
 
 
 def _fast(sc, pos, vel, spin=None, log=64):
-    import fast
+    from roughgas import fast
     e = fast.FastEngine(sc, log_capacity=log)
     e.start_from(pos, vel, spin)
     return e
 
 
 def _energy(e):
-    E = 0.5 * float(np.sum(e.v ** 2))
-    if e.spin.size:
-        E += 0.5 * e.I * float(np.sum(e.spin ** 2))
+    E = 0.5 * float(np.sum(e.state.v ** 2))
+    if e.state.spin.size:
+        E += 0.5 * e.I * float(np.sum(e.state.spin ** 2))
     return E
 
 
 def _min_distance(e):
-    x = e.x + e.v * (e.now[0] - e.clock)
+    x = e.state.x + e.state.v * (e.time - e.state.clock)
     d = x[:, :, None] - x[:, None, :]
     d -= e.L * np.floor(d / e.L + 0.5)
     r = np.sqrt(np.sum(d * d, axis=0))
@@ -94,7 +94,7 @@ def inelastic_collapse(full: bool) -> Result:
 
 # ---- 2. grazing contacts -----------------------------------------------------------------------
 def grazing(full: bool) -> Result:
-    from reference import physics
+    from roughgas.core import physics
     worst, problems = 0.0, []
     offsets = (1e-12, 1e-13, 1e-14, 3e-15) if full else (1e-12,)
     for delta in offsets:
@@ -106,8 +106,8 @@ def grazing(full: bool) -> Result:
             vel = np.array([[1.0, 0.0], [-1.0, 0.0]])
             e = _fast(sc, pos, vel)
             E0 = _energy(e)
-            e._advance(2.0, 1, e.coef, 0.0)  # the pair meets at t ~ 1.5 if it hits
-            hit = int(e.ncoll[0]) == 1
+            e.advance(2.0, 1)  # the pair meets at t ~ 1.5 if it hits
+            hit = e.collisions == 1
             if hit != (sign < 0):
                 problems.append(f"b = 1{sign * delta:+g}: {'hit' if hit else 'missed'}")
                 continue
@@ -125,8 +125,8 @@ def grazing(full: bool) -> Result:
                 if _min_distance(e) < 1.0 - 1e-10:
                     problems.append(f"overlap after b = {b!r}")
                 # no second collision at the same contact: the next one needs a box crossing
-                e._advance(t + (L - 2.5) / 2.0, 2, e.coef, 0.0)
-                if int(e.ncoll[0]) > 1:
+                e.advance(t + (L - 2.5) / 2.0, 2)
+                if e.collisions > 1:
                     problems.append(f"double collision at b = {b!r}")
     return Result(worst, 1e-13, worst <= 1e-13 and not problems,
                   "energy accounting error of grazing collisions / E (impact parameter 1 - 1e-12)",
@@ -144,7 +144,7 @@ def at_contact(full: bool) -> Result:
             s = 1.0 if approaching else -1.0
             vel = np.array([[s, 0.3], [-s, -0.3]])
             e = _fast(sc, pos, vel)
-            e._advance(1.0, 5, e.coef, 0.0)
+            e.advance(1.0, 5)
             log = e.event_log()
             if approaching and not (len(log) == 1 and log[0][2] == 0.0):
                 problems.append(f"gap {gap:g} approaching: {log[:2]}")
@@ -159,7 +159,7 @@ def at_contact(full: bool) -> Result:
 
 # ---- 4. deep cooling ---------------------------------------------------------------------------
 def deep_cooling(full: bool) -> Result:
-    import fast
+    from roughgas import fast
     from roughgas.runner import Runner
     # (a) the engine has no absolute scale: velocities times 2^-40 (exact in binary) give the
     # same events at times times 2^40, bit for bit
@@ -167,12 +167,12 @@ def deep_cooling(full: bool) -> Result:
                               tangential_restitution=0.4, equilibration=5))
     a = fast.FastEngine(sc, log_capacity=20000)
     a.start()
-    pos = (a.x + a.v * (a.now[0] - a.clock)).T % a.L
-    vel = a.v.T.copy()
+    pos = (a.state.x + a.state.v * (a.time - a.state.clock)).T % a.L
+    vel = a.state.v.T.copy()
     runs = []
     for scale in (1.0, 2.0 ** -40):
         e = _fast(sc, pos, vel * scale, log=20000)
-        e._advance(math.inf, 20000 if full else 5000, e.coef, 0.0)
+        e.advance(math.inf, 20000 if full else 5000)
         runs.append(e.event_log())
     same_pairs = [p[:2] for p in runs[0]] == [p[:2] for p in runs[1]]
     rel = max(abs(t1 * 2.0 ** -40 / t0 - 1) for (_, _, t0), (_, _, t1) in zip(runs[0], runs[1]) if t0 > 0)
@@ -197,16 +197,16 @@ def deep_cooling(full: bool) -> Result:
 
 # ---- 5. nearly smooth and perfectly rough ------------------------------------------------------
 def nearly_smooth_and_perfectly_rough(full: bool) -> Result:
-    import fast
+    from roughgas import fast
     n_coll = 1_000_000 if full else 100_000
     sc = scene_from_dict(dict(dimension=3, particles=500, volume_fraction=0.1, restitution=1.0,
                               tangential_restitution=1.0, equilibration=5))
     e = fast.FastEngine(sc)
-    e.tau_per_t = 1.0
+
     e.start()
-    e.spin[:] = np.random.default_rng(1).standard_normal(e.spin.shape) / math.sqrt(e.I)
+    e.state.spin[:] = np.random.default_rng(1).standard_normal(e.state.spin.shape) / math.sqrt(e.I)
     E0 = _energy(e)
-    e._advance(math.inf, n_coll, e.coef, 0.0)
+    e.advance(math.inf, n_coll)
     drift = abs(_energy(e) / E0 - 1)
     # nearly smooth (beta = -0.999): the intermediate regime of Eq. (25) against the theory
     from roughgas.runner import Runner
@@ -227,7 +227,7 @@ def nearly_smooth_and_perfectly_rough(full: bool) -> Result:
 
 # ---- 6. tiny and awkward systems ---------------------------------------------------------------
 def tiny_systems(full: bool) -> Result:
-    from verification.crosscheck import compare_engines
+    from roughgas.verification.crosscheck import compare_engines
     problems = []
     for dim, N in ((2, 2), (2, 3), (3, 2), (3, 3)):
         rho = 0.25 if dim == 2 else 0.05
@@ -297,8 +297,8 @@ def theory_extremes(full: bool) -> Result:
 
 # ---- 9. invalid states ------------------------------------------------------------------------
 def invalid_states(full: bool) -> Result:
-    import reference
-    from reference.initial import InvalidStateError
+    from roughgas import reference
+    from roughgas.core.initial import InvalidStateError
     refused, tried = 0, 0
     sc = _scene(dimension=3, particles=3, volume_fraction=0.01)
     L = sc.box_length

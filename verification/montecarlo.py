@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from reference import collide
+from roughgas.reference import collide
 
 A_RADIUS = 0.5
 

@@ -21,10 +21,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-import theory
+from roughgas import theory
 from roughgas.ensemble import ensemble_table, run_tasks
-from roughgas.scene import scene_from_dict
-from theory import asymptotics
+from roughgas.core.scene import scene_from_dict
+from roughgas.theory import asymptotics
 
 # ---- scales -------------------------------------------------------------------------------------
 A_TAU_MAX = 1e3        # the paper's range for r = 0.99
@@ -204,7 +204,7 @@ def planned_collisions(d: dict) -> float:
 def planned_seconds(d: dict) -> float:
     """Collisions plus cell crossings: a particle crosses D sqrt(2T/pi)/w cell faces per unit time
     against G T^(1/2)/2 collisions, so each pair collision brings 2 D sqrt(2/pi)/(w G) crossings."""
-    from fast.engine import CELL_OCCUPANCY
+    from roughgas.fast.engine import CELL_OCCUPANCY
     dim = d["dimension"]
     n = theory.number_density(dim, d["volume_fraction"])
     w = max(1.0, (CELL_OCCUPANCY / n) ** (1.0 / dim))
@@ -392,7 +392,7 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
             cmax = float(table["collisions_per_particle_mean"].max())
             coll = np.linspace(0, cmax, 200)
             s = coll * (2.0 if dim == 2 else 4.0 / 3.0)  # c = s/2 (2D), 3s/4 (3D)
-            from theory.solve import exact_state_at_s
+            from roughgas.theory.solve import exact_state_at_s
             T, R = exact_state_at_s(cc, 1.0, 0.0, s)
             ax.plot(coll, T, "-", color=col)
             if beta > -1:
@@ -430,7 +430,7 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
 
     # -- hard cases --
     t0 = time.perf_counter()
-    from verification.hard_cases import run_catalogue
+    from roughgas.verification.hard_cases import run_catalogue
     hc = run_catalogue(full=(scale == "paper"),
                        names=None if scale != "smoke" else ["start_at_contact", "invalid_states"])
     doc.h2("Hard cases")
@@ -551,7 +551,7 @@ def _asymptotic_table(ens):
 
 
 def _crosscheck_table(collisions):
-    from verification.crosscheck import compare_engines
+    from roughgas.verification.crosscheck import compare_engines
     rows = []
     for d in (dict(dimension=2, particles=200, volume_fraction=0.25, restitution=0.9, tangential_restitution=0.3),
               dict(dimension=3, particles=300, volume_fraction=0.2, restitution=0.8, tangential_restitution=-0.5,
@@ -568,12 +568,12 @@ def _crosscheck_table(collisions):
                          max_time_rel_diff=r.max_time_rel, energies_identical=r.identical_energies_csv,
                          seconds=time.perf_counter() - t0))
     # conservation per engine
-    import fast, reference
+    from ..runner import run
     for engine in ("reference", "fast"):
         for beta in (-1.0, 1.0):
             sc = scene_from_dict(dict(dimension=3, particles=200, volume_fraction=0.15, restitution=1.0,
                                       tangential_restitution=beta, stop={"collisions_per_particle": 100.0}))
-            tr = (reference.run if engine == "reference" else fast.run)(sc)
+            tr = run(sc, engine=engine)
             E = 1.5 * tr.samples["T"] + 1.5 * tr.samples["R"]
             rows.append(dict(check=f"energy conservation ({engine})", scene=f"3D N=200 r=1 beta={beta}",
                              collisions=tr.metadata["counters"]["collisions"], first_mismatch="",

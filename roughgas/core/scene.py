@@ -14,13 +14,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .observables import OBSERVABLES
+from .units import default_inertia, number_density
+
 __all__ = ["Scene", "SceneError", "Effects", "load_scene", "scene_from_dict", "OBSERVABLES",
            "parse_override", "max_volume_fraction"]
 
-#: Observables beyond the always-present t, tau, T, R, collisions_per_particle.
-OBSERVABLES = {
-    "kurtosis": "translational velocity kurtosis <v^4>/<v^2>^2 (2 in 2D and 5/3 in 3D for a Maxwellian)",
-}
 
 
 class SceneError(ValueError):
@@ -97,7 +96,7 @@ class Scene:
 
     def __post_init__(self):
         if self.inertia is None:
-            object.__setattr__(self, "inertia", 0.5 if self.dimension == 2 else 0.4)
+            object.__setattr__(self, "inertia", default_inertia(self.dimension) if self.dimension in (2, 3) else 0.5)
         _validate(self)
 
     # ---- derived ------------------------------------------------------------------------------
@@ -108,7 +107,6 @@ class Scene:
     @property
     def box_length(self) -> float:
         """L with V = L^D = N / (N/V)."""
-        from theory import number_density
         return (self.particles / number_density(self.dimension, self.volume_fraction)) ** (1.0 / self.dimension)
 
     def effects(self) -> Effects:

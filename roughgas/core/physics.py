@@ -177,11 +177,12 @@ def advance(x, v, dt, L):
 
 # ------------------------------------------------------------------------------ sums --
 def sum_squares(a):
-    """sum of a.ravel()**2 as a plain left-to-right loop, so both engines add in one order."""
-    flat = a.ravel()
+    """sum of the squares of an (N, k) array, row by row, as a plain left-to-right loop, so
+    that every engine adds in one order."""
     s = 0.0
-    for k in range(flat.shape[0]):
-        s += flat[k] * flat[k]
+    for i in range(a.shape[0]):
+        for d in range(a.shape[1]):
+            s += a[i, d] * a[i, d]
     return s
 
 

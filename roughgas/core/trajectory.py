@@ -24,7 +24,7 @@ def versions() -> dict:
     import numba
     import numpy
 
-    from . import __version__
+    from .._version import __version__
     return {"roughgas_version": __version__, "numpy_version": numpy.__version__,
             "numba_version": numba.__version__, "python_version": platform.python_version()}
 

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from roughgas.scene import Scene, lattice_sites_per_side
+from .scene import Scene, lattice_sites_per_side
 
 __all__ = ["lattice_positions", "maxwellian_velocities", "initial_positions_velocities"]
 

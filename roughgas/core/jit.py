@@ -1,0 +1,115 @@
+"""How roughgas compiles: numba's ``njit`` with one set of options, and a disk cache of its own.
+
+One abstraction: :func:`jit`, the decorator every compiled function of the project goes
+through.  Options: never fastmath (NaN checks and the engines' bit-for-bit agreement depend on
+it); no NRT (``_nrt=False``: the kernels allocate nothing, and with it a third of the fast
+engine's time went to atomic reference counts of array arguments, measured with perf);
+``error_model="numpy"`` (a float division by zero gives inf or nan as IEEE says instead of a
+check before every division, +3 % in chunk medians; no kernel divides by zero on a valid
+state); ``ROUGHGAS_BOUNDSCHECK=1`` adds index checks (slow; for debugging and one test).
+
+The cache: numba keys a cached function by its own file only, not by the files of the functions
+it calls, so a change to ``core/physics.py`` once loaded stale machine code for the kernels.
+Compiled functions of the project are therefore cached under
+``~/.cache/roughgas/numba-<fingerprint>`` (``$NUMBA_CACHE_DIR/roughgas-numba-<fingerprint>``
+where that is set), the fingerprint covering the function's file and every project source it
+imports (:mod:`.sources`, found automatically).  This takes a cache locator that answers only for
+the project's own files; numba's global configuration (``numba.config.CACHE_DIR``) is left alone
+for other code in the same process.
+"""
+from __future__ import annotations
+
+import functools
+import os
+import sys
+from pathlib import Path
+
+import numba
+from numba.core import caching
+
+from . import sources
+
+__all__ = ["jit", "JIT_OPTIONS", "cache_root", "cache_folder", "VARIANT_PREFIX"]
+
+BOUNDSCHECK = bool(int(os.environ.get("ROUGHGAS_BOUNDSCHECK", "0") or 0))
+JIT_OPTIONS = dict(cache=True, _nrt=False, error_model="numpy", boundscheck=BOUNDSCHECK)
+#: generated modules (the fast engine's variants) are named so, and depend on their template
+VARIANT_PREFIX = "roughgas_variant_"
+
+
+def cache_root() -> Path:
+    env = os.environ.get("NUMBA_CACHE_DIR")
+    if env:
+        return Path(env)
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "roughgas"
+
+
+def _extra() -> bytes:
+    return f"{numba.__version__}|{sys.version}|{int(BOUNDSCHECK)}".encode()
+
+
+_MODULE_OF_FILE: dict[str, str] = {}
+
+
+@functools.lru_cache(maxsize=None)
+def cache_folder(module: str) -> Path:
+    """The cache folder for the compiled functions of project module ``module``."""
+    prefix = "roughgas-numba-" if os.environ.get("NUMBA_CACHE_DIR") else "numba-"
+    return cache_root() / f"{prefix}{sources.fingerprint([module], _extra())}"
+
+
+def register_generated(path: Path, template_module: str):
+    """A generated source file whose compiled code depends on what ``template_module`` does."""
+    _MODULE_OF_FILE[str(Path(path).resolve())] = template_module
+
+
+@functools.lru_cache(maxsize=1)
+def _modules():
+    return tuple(sources.project_modules())
+
+
+def _project_module(py_file: str) -> str | None:
+    p = str(Path(py_file).resolve())
+    if p in _MODULE_OF_FILE:
+        return _MODULE_OF_FILE[p]
+    for name in _modules():
+        f = sources.module_file(name)
+        if f is not None and str(f.resolve()) == p:
+            _MODULE_OF_FILE[p] = name
+            return name
+    return None
+
+
+class _ProjectCacheLocator(caching.UserProvidedCacheLocator):
+    """numba's user-provided-directory locator, with the folder chosen per project file and
+    answering for nothing else."""
+
+    def __init__(self, py_func, py_file, folder):
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        self._cache_path = str(folder / self.get_suitable_cache_subpath(py_file))
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        module = _project_module(py_file)
+        if module is None or not os.path.exists(py_file):
+            return None
+        self = cls(py_func, py_file, cache_folder(module))
+        try:
+            self.ensure_cache_path()
+        except OSError:
+            return None
+        return self
+
+
+_impl = getattr(caching, "_CacheImpl", None) or caching.CacheImpl
+if _ProjectCacheLocator not in _impl._locator_classes:
+    _impl._locator_classes.insert(0, _ProjectCacheLocator)
+
+
+def jit(fn=None, **options):
+    """``numba.njit`` with the project's options (see the module docstring)."""
+    opts = {**JIT_OPTIONS, **options}
+    if fn is None:
+        return lambda f: numba.njit(**opts)(f)
+    return numba.njit(**opts)(fn)
