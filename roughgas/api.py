@@ -23,4 +23,5 @@ def load_scene(path: str | Path | None = None, overrides: list[str] | None = Non
 
 
 def default_scene() -> Scene:
+    """The small embedded default scene (2D, N = 198, rho = 0.25, r = 0.99, beta = 0)."""
     return load_scene()

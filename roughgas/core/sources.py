@@ -51,16 +51,17 @@ def module_file(name: str) -> Path | None:
     return f if f.exists() else None
 
 
-def imports_of(name: str, path: Path | None = None) -> set[str]:
+def imports_of(name: str, path: Path | None = None, templates: bool = False) -> set[str]:
     """The project modules that module ``name`` (file ``path``) imports anywhere in its text.
     ``from a import b`` counts as an import of ``a.b`` where that is a module, else of ``a``;
-    the templates a module names in ``__templates__`` count too."""
+    with ``templates``, so do the templates a module names in ``__templates__`` (source it reads
+    as text to generate code from: a dependency of its compiled code, not an import)."""
     path = path or module_file(name)
     tree = ast.parse(Path(path).read_text(), filename=str(path))
     is_pkg = Path(path).name == "__init__.py"
     package = name if is_pkg else name.rpartition(".")[0]
     found = set()
-    for node in tree.body:
+    for node in tree.body if templates else ():
         # a module that generates code from templates names them: __templates__ = ("_variant",)
         if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "__templates__"
                                                 for t in node.targets):
@@ -88,14 +89,15 @@ def imports_of(name: str, path: Path | None = None) -> set[str]:
 
 
 def dependencies(name: str) -> set[str]:
-    """Every project module that ``name`` imports, directly or through others (itself included)."""
+    """Every project module whose source ``name`` depends on: what it imports, directly or
+    through others, and the templates it generates code from (itself included)."""
     seen, todo = set(), [name]
     while todo:
         m = todo.pop()
         if m in seen or module_file(m) is None:
             continue
         seen.add(m)
-        todo.extend(imports_of(m))
+        todo.extend(imports_of(m, templates=True))
     return seen
 
 
