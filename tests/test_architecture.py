@@ -139,3 +139,19 @@ def test_not_one_event_changed(name, engine):
     sc = load_scene(DATA / f"{name}.toml")
     got = Runner(sc, engine=engine).run().energies_csv()
     assert got == (DATA / f"{name}.csv").read_text()
+
+
+def test_a_variant_flag_that_does_not_substitute_fails_loudly(tmp_path, monkeypatch):
+    from roughgas.fast import kernels as K
+    text = K.TEMPLATE.read_text()
+    broken = tmp_path / "_variant.py"
+    broken.write_text(text.replace("ROT = False  # @flag", "ROT = False # @flag"))
+    monkeypatch.setattr(K, "TEMPLATE", broken)
+    with pytest.raises(RuntimeError, match="ROT = False  # @flag"):
+        K.variant_source(2, True, False, False, "constant_restitution")
+    broken.write_text(text.replace('LAW = "constant_restitution"  # @law', "LAW = 1"))
+    with pytest.raises(RuntimeError, match="law line"):
+        K.variant_source(2, True, False, False, "constant_restitution")
+    monkeypatch.setattr(K, "TEMPLATE", K.Path(K.__file__).with_name("_variant.py"))
+    src = K.variant_source(3, True, True, False, "constant_restitution")
+    assert "THREE_D = True  # @flag" in src and "ROT = True  # @flag" in src and "TC = True  # @flag" in src
