@@ -1,6 +1,7 @@
-"""Fast against reference, event for event: the same collisions (same pairs in the same order,
-times equal to 1e-10 relative) and the same energies.csv to 1e-9 relative, for the first
-2*10^4 collisions.  (They are in fact identical bit for bit: same operations, same order.)"""
+"""Fast against reference, event for event, for the first 2*10^4 collisions: the README says the
+engines are identical bit for bit (same operations, same order), so this asserts exactly that:
+the same pairs in the same order, every collision time equal (relative difference 0.0, not
+1e-10), and byte-identical energies.csv."""
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -30,9 +31,12 @@ CASES = {
 def check(d):
     d = {**d, "stop": {"temperature": 1e-12, "time": 1e12}}
     r = compare_engines(scene_from_dict(d), COLLISIONS)
-    assert r.first_mismatch is None, (r.fast_mismatch_event, r.reference_mismatch_event)
-    assert r.max_time_rel <= 1e-10
-    assert r.max_energies_rel <= 1e-9
+    assert r.same_pairs, (r.first_mismatch, r.fast_mismatch_event, r.reference_mismatch_event)
+    assert r.fast_collisions == r.reference_collisions == r.collisions_compared
+    assert r.time_mismatches == 0 and r.max_time_rel == 0.0, (r.time_mismatches, r.max_time_rel)
+    assert r.identical_energies_csv, r.max_energies_rel
+    assert r.max_energies_rel == 0.0
+    assert r.passed()
     return r
 
 

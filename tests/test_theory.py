@@ -138,11 +138,9 @@ def test_fig1_maxima_2d():
 
 def test_alpha_of_eq25():
     """3D, r = 0.6, beta = -0.9: alpha = 2C/A ~ 0.396 from the exact constants, which is the
-    paper's number; the approximations beside Eq. (25) would give 0.446 instead."""
+    paper's number (the approximations beside Eq. (25) would give 0.446 instead)."""
     c = theory.constants(3, 0.6, -0.9)
     assert abs(c.alpha - 0.396) < 5e-4
-    approx = 2 * (5 * (1 - 0.9) / 14) / ((1 - 0.6 ** 2) / 4)
-    assert abs(approx - 0.446) < 5e-4
 
 
 def test_contact_g():
