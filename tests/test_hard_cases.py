@@ -1,14 +1,28 @@
-"""Every case of the hard-case catalogue passes in its small version."""
+"""Every case of the hard-case catalogue passes in its small version, each of its named checks
+with its own tolerance and the source of that tolerance."""
+import json
+
+import pandas as pd
 import pytest
 
 from roughgas.cli import main
-from roughgas.verification.hard_cases import CASES, run_catalogue
+from roughgas.verification.hard_cases import CASES, checks_table, run_catalogue
 
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_hard_case(name):
-    row = run_catalogue(False, [name]).iloc[0]
-    assert row["passed"], f"{name}: measured {row['measured']} (tolerance {row['tolerance']}): {row['note']}"
+    df = run_catalogue(False, [name])
+    row = df.iloc[0]
+    checks = checks_table(df)
+    assert len(checks) >= 1 and (checks["tolerance_source"].str.len() > 10).all()
+    # the headline columns are the first check's, and the case passes iff every check does
+    assert (row["measured"], row["tolerance"]) == (checks["measured"].iloc[0], checks["tolerance"].iloc[0]) \
+        or row["failed"] == "crashed"
+    assert row["passed"] == bool(checks["passed"].all())
+    failed = checks[~checks["passed"]]
+    assert row["passed"], f"{name}: {row['note']}\n" + "\n".join(
+        f"  {c.check}: measured {c.measured!r} {c.relation} {c.tolerance!r} fails ({c.tolerance_source})"
+        for c in failed.itertuples())
 
 
 def test_collapse_is_a_clear_error_with_nonzero_exit(tmp_path, capsys):
@@ -18,8 +32,6 @@ def test_collapse_is_a_clear_error_with_nonzero_exit(tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 3 and "inelastic collapse" in err and "particles" in err
     # the samples taken before the collapse are kept, and run.json says how the run ended
-    import json
-    import pandas as pd
     df = pd.read_csv(tmp_path / "c" / "energies.csv")
     assert len(df) >= 1 and df["t"].iloc[0] == 0.0
     meta = json.loads((tmp_path / "c" / "run.json").read_text())
