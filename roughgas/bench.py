@@ -124,9 +124,15 @@ def run_case(*args) -> dict:
 
 
 def main(args) -> int:
+    # the options first, each in one line (a 0 must not fall back to a default)
+    if args.collisions is not None and args.collisions < 1:
+        raise UsageError(f"--collisions must be at least 1, not {args.collisions}")
+    if args.particles is not None and args.particles < 2:
+        raise UsageError(f"--particles must be at least 2, not {args.particles}")
     if args.dim is not None or args.particles is not None:
         cases = [(args.engine, args.dim or 3, args.particles or 10976, args.volume_fraction,
-                  args.restitution, args.tangential_restitution, args.collisions or 1_000_000,
+                  args.restitution, args.tangential_restitution,
+                  1_000_000 if args.collisions is None else args.collisions,
                   args.contact_time, tuple(args.observables))]
     else:
         cases = DEFAULT_CASES

@@ -21,9 +21,68 @@ from .engines import ENGINES, UnknownEngine, engine_class
 from .runner import (CHECKPOINT, CheckpointError, InelasticCollapse, Interrupted, OutputError,
                      Runner, load_checkpoint)
 from .core.trajectory import write_atomic
-
-
 from .errors import UsageError
+
+#: the largest --tau-max: far beyond any run (T has fallen below 1e-30 for every r < 1), and
+#: below where the solvers stop being fast (heyoka fails near tau = 1e30; the elastic cases
+#: take ever longer beyond it)
+TAU_MAX = 1e20
+#: the most --points the theory prints (one CSV line each)
+MAX_POINTS = 1_000_000
+#: the most --jobs (processes)
+MAX_JOBS = 1024
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its usage errors in one line, as every other error."""
+
+    def error(self, message):
+        self.exit(2, f"roughgas: error: {self.prog}: {message}\n")
+
+
+def _count(text: str) -> int:
+    """An integer option that may be written 200, 1e6 or 1_000_000."""
+    try:
+        v = float(text.replace("_", ""))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if not (math.isfinite(v) and v.is_integer()):
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}")
+    return int(v)
+
+
+def _check_jobs(jobs):
+    if jobs is not None and not (1 <= jobs <= MAX_JOBS):
+        raise UsageError(f"--jobs must be a number of processes from 1 to {MAX_JOBS}, got {jobs}")
+
+
+def _check_checkpoint_every(c):
+    if c is not None and not (math.isfinite(c) and c > 0):
+        raise UsageError(f"--checkpoint-every must be a positive number of collisions per "
+                         f"particle, got {c}")
+
+
+def _elastic_floor(sc) -> float | None:
+    """The temperature below which an elastic scene never cools (None if it dissipates): r = 1
+    and beta = -1 (smooth) conserve T_tr; r = 1 and beta = +1 conserve T_tr + T_rot weighted
+    by their degrees of freedom, T_tr >= D / (3 D - 3) (equipartition, starting from R = 0)."""
+    if sc.restitution < 1.0 or abs(sc.tangential_restitution) < 1.0:
+        return None
+    if sc.tangential_restitution == -1.0:
+        return 1.0
+    D = sc.dimension
+    return D / (3.0 * D - 3.0)
+
+
+def unreachable_stop_warning(sc) -> str | None:
+    """One line when the scene's temperature stop can never be reached."""
+    floor = _elastic_floor(sc)
+    if floor is None or sc.stop.temperature >= floor:
+        return None
+    return (f"roughgas: warning: stop.temperature = {sc.stop.temperature:g} is never reached: with "
+            f"r = {sc.restitution:g} and beta = {sc.tangential_restitution:g} no energy is lost and "
+            f"T stays >= {floor:.4g}; the run ends at stop.collisions_per_particle = "
+            f"{sc.stop.collisions_per_particle:g} or stop.time = {sc.stop.time:g}")
 
 
 def theory_deviation(traj) -> dict:
@@ -77,6 +136,29 @@ def _summary(traj, out: Path):
     print(f"wrote {out / 'energies.csv'} and {out / 'run.json'}")
 
 
+def _write(traj, out: Path):
+    try:
+        traj.write(out)
+    except OSError as e:
+        ck = out / CHECKPOINT
+        where = (f"the last checkpoint is {ck} (continue with 'roughgas resume {out}')"
+                 if ck.exists() else "no checkpoint was written")
+        raise OutputError(f"cannot write the results to {out}: {e.strerror or e}; {where}") from None
+
+
+def _ensemble_folder(out: Path) -> bool:
+    """An output folder that holds only an earlier ensemble (seed-<k>/ and ensemble.csv): the
+    same command reuses what matches, and refuses what does not, seed by seed."""
+    if not out.is_dir():
+        return False
+    for x in out.iterdir():
+        if x.name == "ensemble.csv" or x.name.startswith("."):
+            continue
+        if not (x.is_dir() and x.name.startswith("seed-") and x.name[5:].isdigit()):
+            return False
+    return True
+
+
 def _run_one(sc, out: Path, args, resume=None) -> int:
     if resume is None:
         write_atomic(out / "scene.toml", sc.to_toml())
@@ -88,45 +170,70 @@ def _run_one(sc, out: Path, args, resume=None) -> int:
         print(f"roughgas: {e}", file=sys.stderr)
         return 130
     except InelasticCollapse as e:
-        e.trajectory.write(out)
+        _write(e.trajectory, out)
         raise
-    traj.write(out)
+    _write(traj, out)
     (out / CHECKPOINT).unlink(missing_ok=True)
     if not args.quiet:
         _summary(traj, out)
     return 0
 
 
+def _interrupted_line(e, what: str, again: str) -> str:
+    done = len(getattr(e, "finished", ()))
+    ck = len(getattr(e, "checkpointed", ()))
+    total = getattr(e, "total", 0)
+    counts = f"{done} of {total} {what} finished, {ck} checkpointed; " if total else ""
+    return f"roughgas: interrupted; {counts}{again}"
+
+
 def cmd_run(args) -> int:
     path = Path(args.scene) if args.scene else default_scene_path()
+    _check_jobs(args.jobs)
+    _check_checkpoint_every(args.checkpoint_every)
     sc = load_scene(path, args.set)
     out = Path(args.out) if args.out else Path("out") / path.stem
     engine_class(args.engine)
-    _prepare_out(out, args.force)
+    seeds = None
+    if args.seeds:
+        from .ensemble import parse_seeds
+        seeds = parse_seeds(args.seeds)
+    # an earlier ensemble in the folder: reused seed by seed where it matches (run_ensemble
+    # refuses, before anything runs, a seed folder of another scene unless --force)
+    _prepare_out(out, args.force or (seeds is not None and _ensemble_folder(out)))
     if not args.quiet:
         print(f"roughgas: {args.engine} engine, {sc.dimension}D, N = {sc.particles}, "
               f"volume fraction {sc.volume_fraction:g}, r = {sc.restitution:g}, "
               f"beta = {sc.tangential_restitution:g}, seed {sc.seed}"
               + (f", seeds {args.seeds}" if args.seeds else ""), file=sys.stderr)
-    if args.seeds:
-        from .ensemble import parse_seeds, run_ensemble
-        seeds = parse_seeds(args.seeds)
+    warning = unreachable_stop_warning(sc)
+    if warning:
+        print(warning, file=sys.stderr)
+    if seeds is not None:
+        from .ensemble import run_ensemble
         try:
             table = run_ensemble(sc, seeds, out, engine=args.engine, jobs=args.jobs,
-                                 checkpoint_every=args.checkpoint_every)
-        except (KeyboardInterrupt, Interrupted):
-            print("roughgas: interrupted; every unfinished seed left a checkpoint: rerun the same "
-                  "command with --force to finish them (finished seeds are kept)", file=sys.stderr)
+                                 checkpoint_every=args.checkpoint_every, force=args.force,
+                                 progress=(not args.quiet) and sys.stderr.isatty())
+        except (KeyboardInterrupt, Interrupted) as e:
+            print(_interrupted_line(e, "seeds", "rerun the same command to finish (finished seeds "
+                                    "are kept, checkpointed ones resume)"), file=sys.stderr)
             return 130
         if not args.quiet:
-            print(f"{len(seeds)} seeds; wrote {out / 'ensemble.csv'} ({len(table)} sample times) "
-                  f"and {out}/seed-<k>/")
+            print(f"{len(seeds)} seeds; wrote {out / 'ensemble.csv'} ({len(table)} sample times "
+                  f"that every seed reached) and {out}/seed-<k>/")
         return 0
+    if args.force:
+        # a rerun: the earlier results of this folder must not survive next to the new ones
+        from .ensemble import RUN_FILES
+        for name in RUN_FILES:
+            (out / name).unlink(missing_ok=True)
     return _run_one(sc, out, args)
 
 
 def cmd_resume(args) -> int:
     out = Path(args.dir)
+    _check_checkpoint_every(args.checkpoint_every)
     try:
         ck = load_checkpoint(out)
     except CheckpointError as e:
@@ -137,26 +244,51 @@ def cmd_resume(args) -> int:
 
 def cmd_sweep(args) -> int:
     from .ensemble import load_sweep, run_sweep
-    spec = load_sweep(args.sweep)
+    _check_jobs(args.jobs)
+    spec = load_sweep(args.sweep, force=args.force)
     out = Path(args.out or spec["out"] or (Path("out") / Path(args.sweep).stem))
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"output folder {out} is a file")
+    created = not out.exists()
     try:
-        table = run_sweep(spec, out, jobs=args.jobs)
-    except (KeyboardInterrupt, Interrupted):
-        print("roughgas: interrupted; rerun the same sweep to finish it (finished points are "
-              "skipped, interrupted ones resume from their checkpoints)", file=sys.stderr)
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UsageError(f"cannot write to output folder {out}: {e.strerror or e}")
+    try:
+        table = run_sweep(spec, out, jobs=args.jobs,
+                          progress=(not args.quiet) and sys.stderr.isatty())
+    except (KeyboardInterrupt, Interrupted) as e:
+        print(_interrupted_line(e, "runs", "rerun the same sweep to finish it (finished points "
+                                "are kept, interrupted ones resume from their checkpoints)"),
+              file=sys.stderr)
         return 130
+    except UsageError:
+        if created:
+            _remove_empty(out)
+        raise
     if not args.quiet:
         print(f"{len(spec['points'])} points x {len(spec['seeds'])} seeds; wrote {out / 'results.csv'} "
               f"({len(table)} rows)")
     return 0
 
 
+def _remove_empty(folder: Path):
+    try:
+        folder.rmdir()
+    except OSError:
+        pass
+
+
 def cmd_theory(args) -> int:
     if not (args.tau_max > 0 and math.isfinite(args.tau_max)):
         raise UsageError(f"--tau-max must be a positive number, got {args.tau_max}")
-    if args.points < 2:
-        raise UsageError(f"--points must be at least 2, got {args.points}")
+    if args.tau_max > TAU_MAX:
+        raise UsageError(f"--tau-max must be at most {TAU_MAX:g} (every cooling gas has T < 1e-30 "
+                         f"by then), got {args.tau_max:g}")
+    if not 2 <= args.points <= MAX_POINTS:
+        raise UsageError(f"--points must be from 2 to {MAX_POINTS}, got {args.points}")
+    if not (args.rtol > 0 and math.isfinite(args.rtol)):
+        raise UsageError(f"--rtol must be a positive number, got {args.rtol}")
     tau_min = args.tau_min if args.tau_min is not None else min(1e-3, args.tau_max / 10)
     if not (0 < tau_min < args.tau_max):
         raise UsageError(f"--tau-min must be in (0, tau-max), got {tau_min}")
@@ -170,11 +302,63 @@ def cmd_theory(args) -> int:
     return 0
 
 
+def theory_lines(sc) -> list[str]:
+    """The constants of the theory for a scene (A, B, C, K, F, alpha; a quantity the theory
+    leaves undefined is shown with the reason) and the estimated cost of its run."""
+    c = theory.constants(sc.dimension, sc.restitution, sc.tangential_restitution, sc.q)
+    parts = []
+    for name in ("A", "B", "C", "K", "F", "alpha"):
+        try:
+            v = getattr(c, name)
+            parts.append(f"{name} = {float(v):.6g}")
+        except theory.UndefinedQuantityError as e:
+            parts.append(f"{name} undefined ({e})")
+    return ["# theory (Eqs. 15/21): " + ", ".join(parts), "# " + cost_line(sc)]
+
+
+def estimated_collisions_per_particle(sc, points: int = 300) -> tuple[float, str]:
+    """Collisions per particle to the first stop the theory reaches (exact solver), and which
+    stop.  A particle collides at the Enskog rate nu_E = G T^(1/2) / 2, so with tau of
+    :func:`theory.tau_from_t` (T(0) = 1) c(tau) = f * integral_0^tau T^(1/2) dtau', f = 1/2 in
+    2D, 3/4 in 3D; integrated by the trapezoidal rule on a logarithmic grid."""
+    tau_time = float(theory.tau_from_t(sc.dimension, sc.volume_fraction, sc.stop.time))
+    tau_time = min(tau_time, TAU_MAX)
+    taus = np.concatenate([[0.0], np.logspace(math.log10(min(1e-6, tau_time / 10)),
+                                               math.log10(tau_time), points)])
+    T = np.concatenate([[1.0], theory.solve(sc.dimension, sc.restitution, sc.tangential_restitution,
+                                            taus[1:], solver="exact", q=sc.q)["T"].to_numpy()])
+    f = 0.5 if sc.dimension == 2 else 0.75
+    y = f * np.sqrt(np.maximum(T, 0.0))
+    c = np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(taus))])
+    ends = []
+    hot = np.nonzero(T <= sc.stop.temperature)[0]
+    if hot.size:
+        ends.append((taus[hot[0]], c[hot[0]], "temperature"))
+    many = np.nonzero(c >= sc.stop.collisions_per_particle)[0]
+    if many.size:
+        ends.append((taus[many[0]], sc.stop.collisions_per_particle, "collisions_per_particle"))
+    ends.append((taus[-1], c[-1], "time"))
+    _, cost, which = min(ends, key=lambda e: e[0])
+    return float(cost), which
+
+
+def cost_line(sc) -> str:
+    c, which = estimated_collisions_per_particle(sc)
+    n = c * sc.particles / 2.0
+    return (f"estimated cost: about {c:.3g} collisions per particle ({n:.3g} collisions in all), "
+            f"ended by stop.{which} (the theory's estimate, exact solver)")
+
+
 def cmd_scene(args) -> int:
     sc = load_scene(args.scene, args.set)
     print(sc.to_toml(), end="")
     print("# effects: " + ", ".join(f"{k} = {v}" for k, v in sc.effects().as_dict().items()))
     print(f"# box length L = {sc.box_length:.10g}")
+    for line in theory_lines(sc):
+        print(line)
+    warning = unreachable_stop_warning(sc)
+    if warning:
+        print(warning, file=sys.stderr)
     return 0
 
 
@@ -200,15 +384,34 @@ def cmd_bench(args) -> int:
 
 
 def cmd_report(args) -> int:
+    _check_jobs(args.jobs)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"report folder {out} is a file; give --out a folder")
+    for parent in out.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise UsageError(f"report folder {out}: {parent} is a file")
+            break
     from roughgas.verification.report import build_report
-    build_report(args.scale, args.out, log=(lambda m: None) if args.quiet else
-                 (lambda m: print(m, file=sys.stderr)), jobs=args.jobs)
+    try:
+        build_report(args.scale, args.out, log=(lambda m: None) if args.quiet else
+                     (lambda m: print(m, file=sys.stderr)), jobs=args.jobs)
+    except (KeyboardInterrupt, Interrupted) as e:
+        print(_interrupted_line(e, "runs", "rerun the same command to continue (finished runs "
+                                "are kept, interrupted ones resume from their checkpoints)"),
+              file=sys.stderr)
+        return 130
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="roughgas", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True)
+    p = _Parser(prog="roughgas", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"roughgas {__version__}",
+                   help="print the version and exit")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                           help="what to do (roughgas COMMAND --help for its options)")
+    jobs_help = "processes to run in parallel (default: all cores; 1: in this process)"
 
     r = sub.add_parser("run", help="run a scene (default: the small embedded scene)")
     r.add_argument("scene", nargs="?", help="scene TOML file (default: embedded default)")
@@ -218,61 +421,74 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene field, e.g. --set restitution=0.6 --set stop.temperature=1e-4")
     r.add_argument("--quiet", action="store_true", help="print nothing on success")
-    r.add_argument("--force", action="store_true", help="overwrite an existing output folder")
-    r.add_argument("--seeds", help="an ensemble: seeds like 1-16 or 1,3,5-8, run in parallel processes")
-    r.add_argument("--jobs", type=int, default=None, help="processes for --seeds (default: all cores)")
+    r.add_argument("--force", action="store_true",
+                   help="overwrite an existing output folder; with --seeds: rerun the seeds whose "
+                        "stored runs differ from this scene, engine or code (matching ones are kept)")
+    r.add_argument("--seeds", help="an ensemble: seeds like 1-16 or 1,3,5-8 (at most 10000), run in "
+                                   "parallel processes; rerunning the same command reuses finished "
+                                   "seeds and resumes checkpointed ones")
+    r.add_argument("--jobs", type=_count, default=None, help=jobs_help + " (with --seeds)")
     r.add_argument("--checkpoint-every", type=float, default=None, metavar="C",
-                   help="write DIR/checkpoint.npz every C collisions per particle")
+                   help="write DIR/checkpoint.npz every C collisions per particle (C > 0)")
     r.set_defaults(func=cmd_run)
 
     rs = sub.add_parser("resume", help="continue an interrupted run from DIR/checkpoint.npz")
-    rs.add_argument("dir")
-    rs.add_argument("--quiet", action="store_true")
-    rs.add_argument("--checkpoint-every", type=float, default=None, metavar="C")
+    rs.add_argument("dir", help="the output folder of the interrupted run")
+    rs.add_argument("--quiet", action="store_true", help="print nothing on success")
+    rs.add_argument("--checkpoint-every", type=float, default=None, metavar="C",
+                    help="write DIR/checkpoint.npz every C collisions per particle (C > 0)")
     rs.set_defaults(func=cmd_resume)
 
     sw = sub.add_parser("sweep", help="run a grid of scene fields with seeds; one tidy results.csv")
-    sw.add_argument("sweep", help="sweep TOML file")
-    sw.add_argument("--out")
-    sw.add_argument("--jobs", type=int, default=None)
-    sw.add_argument("--quiet", action="store_true")
+    sw.add_argument("sweep", help="sweep TOML file (see 'roughgas.ensemble.load_sweep')")
+    sw.add_argument("--out", help="output folder (default: the sweep's 'out', else out/<sweep name>)")
+    sw.add_argument("--jobs", type=_count, default=None, help=jobs_help)
+    sw.add_argument("--force", action="store_true",
+                    help="rerun the points whose stored runs differ from the sweep's scene, engine "
+                         "or code (without it they are refused; matching ones are always kept)")
+    sw.add_argument("--quiet", action="store_true", help="print nothing on success")
     sw.set_defaults(func=cmd_sweep)
 
     t = sub.add_parser("theory", help="solve Eqs. (15)/(21); prints CSV tau,T,R")
-    t.add_argument("--dim", type=int, choices=(2, 3), required=True)
+    t.add_argument("--dim", type=int, choices=(2, 3), required=True, help="dimension: 2 or 3")
     t.add_argument("--r", type=float, required=True, help="normal restitution")
     t.add_argument("--beta", type=float, required=True, help="tangential restitution")
     t.add_argument("--q", type=float, default=None, help="I/(m a^2) (default 1/2 in 2D, 2/5 in 3D)")
-    t.add_argument("--tau-max", type=float, required=True)
-    t.add_argument("--tau-min", type=float, default=None)
-    t.add_argument("--points", type=int, default=200)
-    t.add_argument("--solver", choices=("heyoka", "scipy", "exact"), default="heyoka")
+    t.add_argument("--tau-max", type=float, required=True,
+                   help=f"the last tau (at most {TAU_MAX:g})")
+    t.add_argument("--tau-min", type=float, default=None,
+                   help="the first tau > 0 (default: min(1e-3, tau-max / 10))")
+    t.add_argument("--points", type=_count, default=200,
+                   help=f"number of tau values, log-spaced (2 to {MAX_POINTS}; default 200)")
+    t.add_argument("--solver", choices=("heyoka", "scipy", "exact"), default="heyoka",
+                   help="heyoka (default, Taylor integrator), scipy, or exact (closed form)")
     t.add_argument("--method", default="DOP853", help="scipy method (RK45, DOP853, LSODA, Radau, ...)")
-    t.add_argument("--rtol", type=float, default=1e-12)
-    t.add_argument("--T0", type=float, default=1.0)
-    t.add_argument("--R0", type=float, default=0.0)
+    t.add_argument("--rtol", type=float, default=1e-12, help="relative tolerance of the integrators")
+    t.add_argument("--T0", type=float, default=1.0, help="T_tr at tau = 0 (default 1)")
+    t.add_argument("--R0", type=float, default=0.0, help="R = T_rot/T_tr at tau = 0 (default 0)")
     t.set_defaults(func=cmd_theory)
 
     b = sub.add_parser("bench", help="collisions per second on fixed work (one JSON line per case)")
-    b.add_argument("--engine", choices=list(ENGINES), default="fast")
-    b.add_argument("--dim", type=int, choices=(2, 3))
-    b.add_argument("--particles", type=int)
-    b.add_argument("--volume-fraction", type=float, default=0.25)
-    b.add_argument("--restitution", type=float, default=1.0)
-    b.add_argument("--tangential-restitution", type=float, default=-1.0)
-    b.add_argument("--collisions", type=int)
+    b.add_argument("--engine", choices=list(ENGINES), default="fast", help="the engine (default: fast)")
+    b.add_argument("--dim", type=int, choices=(2, 3), help="one case of this dimension (default 3)")
+    b.add_argument("--particles", type=_count, help="one case with this N (default 10976)")
+    b.add_argument("--volume-fraction", type=float, default=0.25, help="volume fraction (default 0.25)")
+    b.add_argument("--restitution", type=float, default=1.0, help="normal restitution r (default 1)")
+    b.add_argument("--tangential-restitution", type=float, default=-1.0,
+                   help="tangential restitution beta (default -1)")
+    b.add_argument("--collisions", type=_count, help="timed collisions of the case (default 10^6)")
     b.add_argument("--contact-time", type=float, default=0.0, help="t_c of the t_c model (0: off)")
     b.add_argument("--observables", nargs="*", default=[], help="observables to sample, e.g. kurtosis")
-    b.add_argument("--repeat", type=int, default=1, help="runs per case; the median is reported")
+    b.add_argument("--repeat", type=_count, default=1, help="runs per case; the median is reported")
     b.add_argument("--json", action="store_true", help="print only the JSON lines")
     b.set_defaults(func=cmd_bench)
 
     rp = sub.add_parser("report", help="the verification report (report.md, report.html, figures)")
     rp.add_argument("--scale", choices=("quick", "paper", "smoke"), default="quick",
                     help="quick (default, < 15 min on 2 cores), paper (the paper's N), smoke (a test)")
-    rp.add_argument("--out", default="report")
-    rp.add_argument("--jobs", type=int, default=None)
-    rp.add_argument("--quiet", action="store_true")
+    rp.add_argument("--out", default="report", help="output folder (default: report)")
+    rp.add_argument("--jobs", type=_count, default=None, help=jobs_help)
+    rp.add_argument("--quiet", action="store_true", help="print nothing but errors")
     rp.set_defaults(func=cmd_report)
 
     h = sub.add_parser("hard-cases", help="run the hard-case catalogue; prints a table")
@@ -281,9 +497,11 @@ def build_parser() -> argparse.ArgumentParser:
     h.add_argument("--quiet", action="store_true", help="only the table")
     h.set_defaults(func=cmd_hard_cases)
 
-    s = sub.add_parser("scene", help="validate a scene and show it with its derived effects")
-    s.add_argument("scene")
-    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    s = sub.add_parser("scene", help="validate a scene and show it with its derived effects, the "
+                                     "theory's constants and the estimated cost of its run")
+    s.add_argument("scene", help="scene TOML file")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene field, e.g. --set restitution=0.6")
     s.set_defaults(func=cmd_scene)
     return p
 

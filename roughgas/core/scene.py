@@ -18,7 +18,7 @@ from .observables import OBSERVABLES
 from .units import default_inertia, number_density
 
 __all__ = ["Scene", "SceneError", "Effects", "load_scene", "scene_from_dict", "OBSERVABLES",
-           "parse_override", "max_volume_fraction"]
+           "parse_override", "max_volume_fraction", "read_text_file"]
 
 
 
@@ -86,7 +86,7 @@ class Scene:
     volume_fraction: float
     restitution: float = 0.99
     tangential_restitution: float = 0.0
-    inertia: float | None = None   # None: 1/2 in 2D, 2/5 in 3D
+    inertia: float | None = None   # None: the default of the dimension, 1/2 in 2D, 2/5 in 3D
     contact_time: float = 0.0
     seed: int = 1
     equilibration: float = 20.0
@@ -95,7 +95,11 @@ class Scene:
     sampling: Sampling = field(default_factory=Sampling)
 
     def __post_init__(self):
-        if self.inertia is None:
+        # a default derived from other fields stays derived: it is not written by to_dict(), so
+        # that replace() or a sweep that changes the dimension derives it again (DERIVED)
+        derived = self.inertia is None
+        object.__setattr__(self, "_derived", ("inertia",) if derived else ())
+        if derived:
             object.__setattr__(self, "inertia", default_inertia(self.dimension) if self.dimension in (2, 3) else 0.5)
         _validate(self)
 
@@ -130,17 +134,53 @@ class Scene:
             times.append(t)
             k += 1
 
-    def to_dict(self) -> dict:
+    @property
+    def derived_fields(self) -> tuple[str, ...]:
+        """The fields left to their default derived from other fields (today: ``inertia``,
+        derived from ``dimension``).  They compare like given ones (a scene's equality is its
+        physics) but :meth:`to_dict` leaves them out, so that they are derived again wherever
+        the scene is rebuilt with another dimension."""
+        return getattr(self, "_derived", ())
+
+    def to_dict(self, resolved: bool = False) -> dict:
+        """The scene as a TOML-shaped dict.  A field whose value is derived from other fields
+        (:attr:`derived_fields`) is left out, unless ``resolved``: then every field has its
+        value, as the physics uses it."""
         d = dataclasses.asdict(self)
         d["observables"] = list(self.observables)
+        if not resolved:
+            for name in self.derived_fields:
+                d.pop(name, None)
         return d
 
     def to_toml(self) -> str:
         import tomli_w
-        return tomli_w.dumps(self.to_dict())
+        text = tomli_w.dumps(self.to_dict())
+        if "inertia" in self.derived_fields:
+            text = (f"# inertia = {self.inertia!r}: the default for {self.dimension}D, derived from "
+                    "the dimension\n") + text
+        return text
 
     def replace(self, **changes) -> "Scene":
+        """A new scene with these fields changed; a derived default (:attr:`derived_fields`)
+        is derived again from the new fields (``replace(dimension=3)`` gives q = 2/5)."""
         return scene_from_dict({**self.to_dict(), **changes})
+
+    def differences(self, other: "Scene") -> list[tuple[str, Any, Any]]:
+        """The fields in which two scenes differ, as (name, this value, other value), with
+        dotted names for stop.* and sampling.*; empty when ``self == other``."""
+        a, b = _flat(self.to_dict(resolved=True)), _flat(other.to_dict(resolved=True))
+        return [(k, a.get(k), b.get(k)) for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[prefix + k] = v
+    return out
 
 
 # ---- validation -----------------------------------------------------------------------------
@@ -261,12 +301,7 @@ def scene_from_dict(d: dict[str, Any]) -> Scene:
 def load_scene(path: str | Path, overrides: list[str] | None = None) -> Scene:
     """Load a TOML scene file, apply ``--set key=value`` overrides, validate."""
     p = Path(path)
-    try:
-        text = p.read_text()
-    except FileNotFoundError:
-        raise SceneError(f"scene file not found: {p}") from None
-    except OSError as e:
-        raise SceneError(f"cannot read scene file {p}: {e.strerror}") from None
+    text = read_text_file(p, "scene file")
     try:
         d = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -275,6 +310,24 @@ def load_scene(path: str | Path, overrides: list[str] | None = None) -> Scene:
         key, value = parse_override(item)
         _set_path(d, key, value)
     return scene_from_dict(d)
+
+
+def read_text_file(p: Path, what: str) -> str:
+    """The text of a UTF-8 file; a SceneError in one line if it is missing, unreadable or not
+    UTF-8."""
+    try:
+        data = Path(p).read_bytes()
+    except FileNotFoundError:
+        raise SceneError(f"{what} not found: {p}") from None
+    except IsADirectoryError:
+        raise SceneError(f"{what} {p} is a folder, not a file") from None
+    except OSError as e:
+        raise SceneError(f"cannot read {what} {p}: {e.strerror or e}") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise SceneError(f"{what} {p} is not UTF-8 text (byte {e.start}: {data[e.start:e.start + 1]!r}); "
+                         "TOML files must be UTF-8") from None
 
 
 def parse_override(item: str):

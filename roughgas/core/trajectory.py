@@ -29,12 +29,21 @@ def versions() -> dict:
             "numba_version": numba.__version__, "python_version": platform.python_version()}
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def write_atomic(path: Path, text: str):
-    """Write text to path through a temporary file in the same folder and a rename."""
+    """Write text to path through a temporary file in the same folder and a rename.  The file
+    gets the permissions a plain open() would give it (0666 less the umask), not the 0600 of
+    the temporary file."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w") as f:
+        os.fchmod(fd, 0o666 & ~_umask())
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
         os.replace(tmp, path)
     except BaseException:
