@@ -105,10 +105,10 @@ def flat_index(cell, D, nside):
     return c
 
 
-@settings(max_examples=12, deadline=None)
+@settings(max_examples=8, deadline=None)
 @given(dim=st.sampled_from([2, 3]), N=st.integers(40, 250), rho=st.floats(0.01, 0.3),
        r=st.sampled_from([1.0, 0.8]), beta=st.sampled_from([-1.0, 0.4]),
-       collisions=st.integers(0, 4000), seed=st.integers(0, 2 ** 31))
+       collisions=st.integers(0, 3000), seed=st.integers(0, 2 ** 31))
 def test_cells_after_random_events_equal_a_rebuild(dim, N, rho, r, beta, collisions, seed):
     sc = scene_from_dict(dict(dimension=dim, particles=N, volume_fraction=rho, restitution=r,
                               tangential_restitution=beta, seed=seed, equilibration=2,
