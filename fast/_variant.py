@@ -189,7 +189,8 @@ def collide_pair(i, j, t, x, v, spin, clock, partner, last, img, cell, w, L, coe
     n2 = d2 / norm
     k = 0
     if TC:
-        if last[i] > t - tc or last[j] > t - tc:
+        # t - last, exact for close times, not last > t - tc: at t ~ 1e14 t - tc rounds to t
+        if t - last[i] < tc or t - last[j] < tc:
             k = 1
             cnt[C_TC] += 1
     cn, eta, cw = coef[k, 0], coef[k, 1], coef[k, 2]

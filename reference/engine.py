@@ -180,8 +180,10 @@ class ReferenceEngine(Engine):
         # with the t_c model, when one of the two collided less than t_c ago (Sec. IV)
         row = 0 if self._cooling else 1
         if self._cooling and s.last_collision is not None and (
-                s.last_collision[i] > t - self.scene.contact_time or
-                s.last_collision[j] > t - self.scene.contact_time):
+                t - s.last_collision[i] < self.scene.contact_time or
+                t - s.last_collision[j] < self.scene.contact_time):
+            # the age t - last is exact for close times; last > t - t_c is not: at t ~ 1e14,
+            # t - t_c rounds to t and the model would silently switch off
             row = 1
             s.counters[C.TC] += 1
         coef = self.coefficients[row]
