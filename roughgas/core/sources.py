@@ -114,12 +114,18 @@ def fingerprint(names, extra: bytes = b"") -> str:
 
 
 def project_modules() -> list[str]:
-    """Every module of the installed project."""
+    """Every module of the installed project, subpackages at any depth included."""
     out = []
-    for pkg in (ROOT, *(f"{ROOT}.{p}" for p in ("core", "reference", "fast", "theory", "verification"))):
+    todo = [ROOT, *(f"{ROOT}.{p}" for p in ("core", "reference", "fast", "theory", "verification"))]
+    seen = set()
+    while todo:
+        pkg = todo.pop(0)
         d = _package_dir(pkg)
-        if d is None:
+        if d is None or pkg in seen:
             continue
+        seen.add(pkg)
         for f in sorted(d.glob("*.py")):
             out.append(pkg if f.name == "__init__.py" else f"{pkg}.{f.stem}")
+        todo.extend(f"{pkg}.{sub.name}" for sub in sorted(d.iterdir())
+                    if sub.is_dir() and (sub / "__init__.py").exists())
     return out
