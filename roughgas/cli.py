@@ -23,10 +23,11 @@ from .runner import (CHECKPOINT, CheckpointError, InelasticCollapse, Interrupted
 from .core.trajectory import write_atomic
 from .errors import UsageError
 
-#: the largest --tau-max: far beyond any run (T has fallen below 1e-30 for every r < 1), and
-#: below where the solvers stop being fast (heyoka fails near tau = 1e30; the elastic cases
-#: take ever longer beyond it)
-TAU_MAX = 1e20
+#: the largest --tau-max.  Beyond any run (at r = 0.99, beta = 0, T ~ 1e-13 there), and where
+#: the solvers still finish in seconds: measured on 1000 points, the elastic rough cases
+#: (r = 1, beta = 1) take 2-8 s with heyoka at 1e8, and ever longer beyond (heyoka ran for
+#: minutes at 1e20 and fails near 1e30; scipy took 16 s at 1e8 for r = 0.9999, beta = 1)
+TAU_MAX = 1e8
 #: the most --points the theory prints (one CSV line each)
 MAX_POINTS = 1_000_000
 #: the most --jobs (processes)
@@ -322,6 +323,7 @@ def estimated_collisions_per_particle(sc, points: int = 300) -> tuple[float, str
     :func:`theory.tau_from_t` (T(0) = 1) c(tau) = f * integral_0^tau T^(1/2) dtau', f = 1/2 in
     2D, 3/4 in 3D; integrated by the trapezoidal rule on a logarithmic grid."""
     tau_time = float(theory.tau_from_t(sc.dimension, sc.volume_fraction, sc.stop.time))
+    clipped = tau_time > TAU_MAX
     tau_time = min(tau_time, TAU_MAX)
     taus = np.concatenate([[0.0], np.logspace(math.log10(min(1e-6, tau_time / 10)),
                                                math.log10(tau_time), points)])
@@ -337,7 +339,7 @@ def estimated_collisions_per_particle(sc, points: int = 300) -> tuple[float, str
     many = np.nonzero(c >= sc.stop.collisions_per_particle)[0]
     if many.size:
         ends.append((taus[many[0]], sc.stop.collisions_per_particle, "collisions_per_particle"))
-    ends.append((taus[-1], c[-1], "time"))
+    ends.append((taus[-1], c[-1], "time beyond tau = 1e8" if clipped else "time"))
     _, cost, which = min(ends, key=lambda e: e[0])
     return float(cost), which
 
@@ -345,7 +347,8 @@ def estimated_collisions_per_particle(sc, points: int = 300) -> tuple[float, str
 def cost_line(sc) -> str:
     c, which = estimated_collisions_per_particle(sc)
     n = c * sc.particles / 2.0
-    return (f"estimated cost: about {c:.3g} collisions per particle ({n:.3g} collisions in all), "
+    about = "more than" if which.startswith("time beyond") else "about"
+    return (f"estimated cost: {about} {c:.3g} collisions per particle ({n:.3g} collisions in all), "
             f"ended by stop.{which} (the theory's estimate, exact solver)")
 
 
@@ -510,7 +513,8 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (SceneError, UsageError, InvalidStateError, UnknownEngine, OutputError) as e:
+    except (SceneError, UsageError, InvalidStateError, UnknownEngine, OutputError,
+            CheckpointError) as e:
         print(f"roughgas: error: {e}", file=sys.stderr)
         return 2
     except InelasticCollapse as e:
