@@ -378,6 +378,9 @@ def cmd_hard_cases(args) -> int:
     if not args.quiet:
         for _, r in df.iterrows():
             print(f"- {r.case}: {r.what}. {r.note}")
+            for c in r.checks:
+                print(f"    {'ok  ' if c['passed'] else 'FAIL'} {c['check']}: {c['measured']:.3g} "
+                      f"{c['relation']} {c['tolerance']:.3g}  [{c['tolerance_source']}]")
     return 0 if bool(df["passed"].all()) else 1
 
 

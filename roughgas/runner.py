@@ -15,6 +15,7 @@ bit for bit, as an uninterrupted one.
 """
 from __future__ import annotations
 
+import functools
 import io
 import json
 import math
@@ -72,6 +73,7 @@ class Interrupted(Exception):
         self.path = path
 
 
+@functools.lru_cache(maxsize=None)
 def code_fingerprint(engine: str | type) -> str:
     """A hash of the sources of an engine and of everything it imports: a run or checkpoint of
     another fingerprint may hold other events."""
@@ -275,7 +277,8 @@ class Runner:
             dcoll = (rows[-1][4] - rows[-3][4]) * e.N / 2
             if dlnT > 0 and dcoll > 0:
                 eta = min(eta, math.log(T / sc.stop.temperature) / dlnT * dcoll / rate)
-        eta_s = f"{eta:.0f} s" if math.isfinite(eta) else "?"
+        # no estimate where T does not fall and the collision stop is out of reach
+        eta_s = f"{eta:.0f} s" if math.isfinite(eta) and eta < 1e6 else "?"
         sys.stderr.write(f"\r\033[K{n:,} collisions (c = {2 * n / e.N:.4g}), t = {t:.4g}, "
                          f"tau = {tau_per_t * t:.4g}, T = {T:.4g}, {rate:.3g} collisions/s, "
                          f"about {eta_s} left")
