@@ -261,9 +261,16 @@ class Runner:
                 f"the t_c model (scene field contact_time > 0) avoids it")
 
     def _on_sigint(self, signum, frame):
-        if not self._in_loop:
-            raise KeyboardInterrupt
         self._interrupt = True
+        if self._in_loop:
+            return  # answered at the next chunk boundary, with a checkpoint
+        # while starting (compiling, equilibrating): at once.  Inside a ctypes callback of the
+        # compiler (llvmlite) an exception would be swallowed and printed as "Exception
+        # ignored": there the signal is sent again a moment later instead.
+        if frame is not None and "llvmlite" in frame.f_code.co_filename:
+            threading.Timer(0.1, os.kill, (os.getpid(), signal.SIGINT)).start()
+            return
+        raise KeyboardInterrupt
 
     def _show(self, rows, max_coll, rate, tau_per_t):
         e, sc = self.engine, self.scene
