@@ -15,7 +15,7 @@ from roughgas.runner import Runner
 
 DATA = Path(__file__).with_name("data")
 CORE = "roughgas.core"
-ENGINE_PACKAGES = ("roughgas.reference", "roughgas.fast")
+ENGINE_PACKAGES = ("roughgas.reference", "roughgas.fast", "roughgas.dsmc")
 THEORY = "roughgas.theory"
 
 

@@ -116,7 +116,7 @@ def fingerprint(names, extra: bytes = b"") -> str:
 def project_modules() -> list[str]:
     """Every module of the installed project, subpackages at any depth included."""
     out = []
-    todo = [ROOT, *(f"{ROOT}.{p}" for p in ("core", "reference", "fast", "theory", "verification"))]
+    todo = [ROOT, *(f"{ROOT}.{p}" for p in ("core", "reference", "fast", "dsmc", "theory", "verification"))]
     seen = set()
     while todo:
         pkg = todo.pop(0)
