@@ -7,17 +7,40 @@ observable nobody asked for.  Adding an observable is one function and one line 
 
 The sums are plain left-to-right loops (compiled, the same for every engine), so an energies.csv
 does not depend on how an engine stores its arrays.
+
+The cumulants (issue 14) use the velocities relative to the centre of mass, c = v - V with V the
+mean velocity, and the spins omega as they are; <.> is the mean over the N particles:
+
+* ``a20`` = (D/(D+2)) <c^4>/<c^2>^2 - 1, the translational fourth cumulant;
+* ``a02`` = (d_r/(d_r+2)) <omega^4>/<omega^2>^2 - 1, d_r = 2D - 3 (1 for disks, 3 for spheres);
+* ``a11`` = <c^2 omega^2>/(<c^2><omega^2>) - 1;
+* ``vw_alignment`` (3D only) = <(c.omega)^2>/<c^2 omega^2>, 1/3 without correlation.
+
+All vanish (``vw_alignment`` is 1/3) for independent Maxwellians.  Where one is undefined (no
+spins, or all spins zero as right after the quench, where it is 0/0) its value is NaN, without
+an error or a warning.
+
+The distributions (``roughgas run --distributions``): :func:`distribution` histograms the speed
+|v - V| in units of sqrt(2 T) with T = <c^2>/D, or the spin magnitude |omega| in units of
+sqrt(2 T_rot / I) = sqrt(2 <omega^2> / d_r), in bins of width :data:`BIN_WIDTH` from 0 to past
+the largest value present (at least to :data:`MIN_X_MAX`), so that every particle is counted
+and no tail is cut.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
+
+import numpy as np
 
 from . import physics
 from .jit import jit
 from .units import moment_of_inertia, rotational_degrees_of_freedom
 
-__all__ = ["Observable", "OBSERVABLES", "temperatures", "sum_squares", "sum_fourth_of_norms"]
+__all__ = ["Observable", "OBSERVABLES", "temperatures", "sum_squares", "sum_fourth_of_norms",
+           "centre_of_mass_moments", "distribution", "BINS_PER_UNIT", "BIN_WIDTH", "MIN_X_MAX",
+           "DISTRIBUTION_QUANTITIES"]
 
 sum_squares = jit(physics.sum_squares)
 sum_fourth_of_norms = jit(physics.sum_fourth_of_norms)
@@ -40,14 +63,215 @@ def kurtosis(snap, scene) -> float:
     return v.shape[0] * sum_fourth_of_norms(v) / (v2 * v2)
 
 
+# ---- the cumulants ----------------------------------------------------------------------------
+@jit
+def _mean3(a):
+    """The mean of the (at most 3) columns of an (N, k) array, left to right; 0 for missing ones."""
+    N, k = a.shape
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    for i in range(N):
+        s0 += a[i, 0]
+        if k > 1:
+            s1 += a[i, 1]
+        if k > 2:
+            s2 += a[i, 2]
+    return s0 / N, s1 / N, s2 / N
+
+
+@jit
+def _translational_sums(v, V0, V1, V2):
+    """sum c^2 and sum c^4 over particles, c = v - V (left to right); v has 1 to 3 columns
+    (spins of disks: 1)."""
+    N, D = v.shape
+    s2 = 0.0
+    s4 = 0.0
+    for i in range(N):
+        c2 = (v[i, 0] - V0) ** 2
+        if D > 1:
+            c2 += (v[i, 1] - V1) ** 2
+        if D > 2:
+            c2 += (v[i, 2] - V2) ** 2
+        s2 += c2
+        s4 += c2 * c2
+    return s2, s4
+
+
+@jit
+def _joint_sums(v, V0, V1, V2, w):
+    """sum c^2, c^4, w^2, w^4, c^2 w^2 and (c.w)^2 over particles, c = v - V (left to right);
+    (c.w) only where both have 3 components (0 otherwise: in 2D omega is normal to the plane)."""
+    N, D = v.shape
+    k = w.shape[1]
+    s_c2 = 0.0
+    s_c4 = 0.0
+    s_w2 = 0.0
+    s_w4 = 0.0
+    s_c2w2 = 0.0
+    s_cw2 = 0.0
+    for i in range(N):
+        c0 = v[i, 0] - V0
+        c1 = v[i, 1] - V1 if D > 1 else 0.0
+        c2_ = v[i, 2] - V2 if D > 2 else 0.0
+        c2 = c0 * c0 + c1 * c1 + c2_ * c2_
+        w2 = 0.0
+        for d in range(k):
+            w2 += w[i, d] * w[i, d]
+        cw = 0.0
+        if D == 3 and k == 3:
+            cw = c0 * w[i, 0] + c1 * w[i, 1] + c2_ * w[i, 2]
+        s_c2 += c2
+        s_c4 += c2 * c2
+        s_w2 += w2
+        s_w4 += w2 * w2
+        s_c2w2 += c2 * w2
+        s_cw2 += cw * cw
+    return s_c2, s_c4, s_w2, s_w4, s_c2w2, s_cw2
+
+
+def centre_of_mass_moments(snap) -> dict:
+    """The means <c^2>, <c^4> and, with spins, <w^2>, <w^4>, <c^2 w^2>, <(c.w)^2>, c = v - V."""
+    v = np.ascontiguousarray(snap.velocities, dtype=np.float64)
+    N = v.shape[0]
+    V = _mean3(v)
+    if snap.spins is None:
+        s2, s4 = _translational_sums(v, *V)
+        return {"c2": s2 / N, "c4": s4 / N}
+    w = np.ascontiguousarray(snap.spins, dtype=np.float64)
+    sums = _joint_sums(v, *V, w)
+    return dict(zip(("c2", "c4", "w2", "w4", "c2w2", "cw2"), (s / N for s in sums)))
+
+
+def _ratio(a: float, b: float) -> float:
+    """a / b, NaN where b = 0 (undefined, 0/0), without a warning or an error."""
+    return a / b if b != 0.0 else math.nan
+
+
+def a20(snap, scene) -> float:
+    """(D/(D+2)) <c^4>/<c^2>^2 - 1, c = v - V (0 for a Maxwellian)."""
+    v = np.ascontiguousarray(snap.velocities, dtype=np.float64)
+    N, D = v.shape
+    s2, s4 = _translational_sums(v, *_mean3(v))
+    return D / (D + 2.0) * _ratio(s4 / N, (s2 / N) * (s2 / N)) - 1.0
+
+
+def a02(snap, scene) -> float:
+    """(d_r/(d_r+2)) <w^4>/<w^2>^2 - 1, d_r = 2D - 3 (0 for a Maxwellian); NaN without spins."""
+    if snap.spins is None:
+        return math.nan
+    dr = rotational_degrees_of_freedom(snap.velocities.shape[1])
+    w = np.ascontiguousarray(snap.spins, dtype=np.float64)
+    s2, s4 = _translational_sums(w, 0.0, 0.0, 0.0)
+    N = w.shape[0]
+    return dr / (dr + 2.0) * _ratio(s4 / N, (s2 / N) * (s2 / N)) - 1.0
+
+
+def a11(snap, scene) -> float:
+    """<c^2 w^2>/(<c^2><w^2>) - 1 (0 without correlation); NaN without spins."""
+    if snap.spins is None:
+        return math.nan
+    m = centre_of_mass_moments(snap)
+    return _ratio(m["c2w2"], m["c2"] * m["w2"]) - 1.0
+
+
+def vw_alignment(snap, scene) -> float:
+    """<(c.w)^2>/<c^2 w^2> (1/3 without correlation), 3D only; NaN without spins or in 2D."""
+    if snap.spins is None or snap.velocities.shape[1] != 3:
+        return math.nan
+    m = centre_of_mass_moments(snap)
+    return _ratio(m["cw2"], m["c2w2"])
+
+
+# ---- the distributions ------------------------------------------------------------------------
+#: bins of width 1/BINS_PER_UNIT thermal units, from 0 to at least MIN_X_MAX and past the largest
+BINS_PER_UNIT = 20
+BIN_WIDTH = 1.0 / BINS_PER_UNIT
+MIN_X_MAX = 6.0
+_MIN_BINS = int(round(MIN_X_MAX * BINS_PER_UNIT))
+#: quantity -> what is histogrammed
+DISTRIBUTION_QUANTITIES = ("v", "omega")
+
+
+@jit
+def _norms(a, V0, V1, V2, out):
+    """out[i] = |a_i - V|; returns (sum of |a_i - V|^2, max |a_i - V|), left to right."""
+    N, k = a.shape
+    s = 0.0
+    top = 0.0
+    for i in range(N):
+        q = (a[i, 0] - V0) ** 2
+        if k > 1:
+            q += (a[i, 1] - V1) ** 2
+        if k > 2:
+            q += (a[i, 2] - V2) ** 2
+        s += q
+        out[i] = math.sqrt(q)
+        if out[i] > top:
+            top = out[i]
+    return s, top
+
+
+@jit
+def _histogram(norms, unit, counts):
+    """counts[j] += 1 for the bin j = floor(x * BINS_PER_UNIT) of x = norm / unit (the last bin
+    takes anything past it, which the bin count of :func:`distribution` rules out)."""
+    nb = counts.shape[0]
+    for i in range(norms.shape[0]):
+        j = int(math.floor(norms[i] / unit * BINS_PER_UNIT))
+        if j > nb - 1:
+            j = nb - 1
+        counts[j] += 1
+
+
+def distribution(snap, scene, quantity: str):
+    """The histogram (int64 counts; bin j is [j, j + 1) * BIN_WIDTH thermal units) of the speed
+    |v - V| in units of sqrt(2 T), T = <|v - V|^2>/D (``"v"``), or of the spin magnitude |omega|
+    in units of sqrt(2 T_rot / I) = sqrt(2 <omega^2>/d_r) (``"omega"``).  The bins reach past the
+    largest value (and at least to MIN_X_MAX), so the counts sum to N.  None where the thermal
+    unit is undefined: no spins, all spins zero (right after the quench), or all velocities equal."""
+    if quantity == "v":
+        a = np.ascontiguousarray(snap.velocities, dtype=np.float64)
+        V = _mean3(a)
+    elif quantity == "omega":
+        if snap.spins is None:
+            return None
+        a = np.ascontiguousarray(snap.spins, dtype=np.float64)
+        V = (0.0, 0.0, 0.0)
+    else:
+        raise ValueError(f"unknown distribution quantity {quantity!r}; known: "
+                         f"{', '.join(DISTRIBUTION_QUANTITIES)}")
+    N, k = a.shape
+    norms = np.empty(N)
+    s, top = _norms(a, *V, norms)
+    if not s > 0.0:
+        return None
+    unit = math.sqrt(2.0 * s / (N * k))
+    nbins = max(_MIN_BINS, int(math.floor(top / unit * BINS_PER_UNIT)) + 1)
+    counts = np.zeros(nbins, dtype=np.int64)
+    _histogram(norms, unit, counts)
+    return counts
+
+
 @dataclass(frozen=True)
 class Observable:
     function: Callable
     description: str
+    #: the dimensions where it is defined; a scene of another dimension that asks for it is refused
+    dimensions: tuple[int, ...] = (2, 3)
 
 
 #: name -> observable; the name is the column of energies.csv
 OBSERVABLES = {
     "kurtosis": Observable(kurtosis, "translational velocity kurtosis <v^4>/<v^2>^2 "
                                      "(2 in 2D and 5/3 in 3D for a Maxwellian)"),
+    "a20": Observable(a20, "translational fourth cumulant (D/(D+2)) <c^4>/<c^2>^2 - 1, c = v - V "
+                           "(0 for a Maxwellian)"),
+    "a02": Observable(a02, "rotational fourth cumulant (d_r/(d_r+2)) <w^4>/<w^2>^2 - 1, d_r = 2D - 3 "
+                           "(0 for a Maxwellian; NaN without spins or at R = 0)"),
+    "a11": Observable(a11, "translation-rotation cumulant <c^2 w^2>/(<c^2><w^2>) - 1 "
+                           "(0 without correlation; NaN without spins or at R = 0)"),
+    "vw_alignment": Observable(vw_alignment, "alignment of velocity and spin <(c.w)^2>/<c^2 w^2> "
+                                             "(1/3 without correlation; NaN without spins or at R = 0)",
+                               dimensions=(3,)),
 }

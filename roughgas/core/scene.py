@@ -234,6 +234,10 @@ def _validate(s: Scene):
     for o in s.observables:
         if o not in OBSERVABLES:
             _fail("observables", o, f"unknown observable; known: {', '.join(sorted(OBSERVABLES))}")
+        dims = OBSERVABLES[o].dimensions
+        if s.dimension not in dims:
+            _fail("observables", o, f"is defined only in {' and '.join(f'{d}D' for d in dims)}, "
+                                    f"not for a {s.dimension}D scene")
     if len(set(s.observables)) != len(s.observables):
         _fail("observables", list(s.observables), "must not repeat a name")
     _number("stop.temperature", s.stop.temperature, lo=0.0, hi=1.0, lo_open=True)
