@@ -134,7 +134,10 @@ def _summary(traj, out: Path):
     if dev:
         print("largest relative deviation from the theory (Eqs. 15/21, exact solver) after "
               "the first collision per particle: " + ", ".join(f"{k} {v:.3g}" for k, v in dev.items()))
-    print(f"wrote {out / 'energies.csv'} and {out / 'run.json'}")
+    if traj.distributions is not None:
+        print(f"wrote {out / 'energies.csv'}, {out / 'distributions.csv'} and {out / 'run.json'}")
+    else:
+        print(f"wrote {out / 'energies.csv'} and {out / 'run.json'}")
 
 
 def _write(traj, out: Path):
@@ -163,8 +166,10 @@ def _ensemble_folder(out: Path) -> bool:
 def _run_one(sc, out: Path, args, resume=None) -> int:
     if resume is None:
         write_atomic(out / "scene.toml", sc.to_toml())
+    # resume: the checkpoint says whether the run takes distributions (the runner keeps them)
     runner = Runner(sc, out, progress=(not args.quiet) and sys.stderr.isatty(),
-                    checkpoint_every=args.checkpoint_every, engine=args.engine)
+                    checkpoint_every=args.checkpoint_every, engine=args.engine,
+                    distributions=resume is None and getattr(args, "distributions", False))
     try:
         traj = runner.run(resume)
     except Interrupted as e:
@@ -192,6 +197,8 @@ def cmd_run(args) -> int:
     path = Path(args.scene) if args.scene else default_scene_path()
     _check_jobs(args.jobs)
     _check_checkpoint_every(args.checkpoint_every)
+    if args.distributions and args.seeds:
+        raise UsageError("--distributions is for a single run, not with --seeds")
     sc = load_scene(path, args.set)
     out = Path(args.out) if args.out else Path("out") / path.stem
     engine_class(args.engine)
@@ -229,6 +236,7 @@ def cmd_run(args) -> int:
         from .ensemble import RUN_FILES
         for name in RUN_FILES:
             (out / name).unlink(missing_ok=True)
+        (out / "distributions.csv").unlink(missing_ok=True)
     return _run_one(sc, out, args)
 
 
@@ -436,6 +444,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--jobs", type=_count, default=None, help=jobs_help + " (with --seeds)")
     r.add_argument("--checkpoint-every", type=float, default=None, metavar="C",
                    help="write DIR/checkpoint.npz every C collisions per particle (C > 0)")
+    r.add_argument("--distributions", action="store_true",
+                   help="also write DIR/distributions.csv: the speed and spin distributions in "
+                        "thermal units at the first sample, one per decade of tau and the last "
+                        "(a resumed run keeps them)")
     r.set_defaults(func=cmd_run)
 
     rs = sub.add_parser("resume", help="continue an interrupted run from DIR/checkpoint.npz")

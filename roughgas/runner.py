@@ -12,6 +12,15 @@ array of :attr:`Engine.state`, the event queue included) with a schema version, 
 far, the scene, the engine's name, and the fingerprint of the code that computed it.  Resuming
 from it continues the very same event sequence, so a resumed run writes the same energies.csv,
 bit for bit, as an uninterrupted one.
+
+Distributions (``distributions=True``, ``roughgas run --distributions``): the histograms of
+:func:`roughgas.core.observables.distribution` of the speed and the spin magnitude at the first
+sample, at the first sample of each decade of tau (tau in [10^j, 10^(j+1))) and at the last
+sample of the run, whichever stop ended it; the spin histogram where it is defined (not at R = 0,
+right after the quench).  Written as ``DIR/distributions.csv`` by the trajectory.  The histograms
+taken so far (and those of the latest sample, the last one if the run ends there) are in the
+checkpoint's metadata, so a resumed run writes the same file as an uninterrupted one.  Nothing
+of it is computed without the flag.
 """
 from __future__ import annotations
 
@@ -34,9 +43,9 @@ from ._version import __version__
 from .core import sources
 from .core.engine import STATE_SCHEMA, Engine, StateMismatch, Status, state_from_arrays, state_to_arrays
 from .core.initial import check_state
-from .core.observables import OBSERVABLES, temperatures
+from .core.observables import DISTRIBUTION_QUANTITIES, OBSERVABLES, distribution, temperatures
 from .core.scene import Scene, SceneError, load_scene, scene_from_dict
-from .core.trajectory import BASE_COLUMNS, Trajectory, versions
+from .core.trajectory import BASE_COLUMNS, Trajectory, distributions_frame, versions
 from .engines import engine_class
 
 __all__ = ["run", "Runner", "CheckpointError", "Interrupted", "InelasticCollapse", "OutputError",
@@ -84,11 +93,31 @@ def code_fingerprint(engine: str | type) -> str:
 def sample_row(engine: Engine, scene: Scene, t: float, tau_per_t: float) -> list:
     """One row of energies.csv at time t: t, tau, T, R, collisions per particle, then the
     observables the scene asks for, in its order."""
+    return _sample(engine, scene, t, tau_per_t)[0]
+
+
+def _sample(engine: Engine, scene: Scene, t: float, tau_per_t: float):
+    """The row of :func:`sample_row` and the snapshot it was computed from."""
     snap = engine.snapshot(t)
     T, R = temperatures(snap, scene)
     row = [t, tau_per_t * t, T, R, 2.0 * engine.collisions / engine.N]
     row.extend(OBSERVABLES[name].function(snap, scene) for name in scene.observables)
-    return row
+    return row, snap
+
+
+def _decade(tau: float) -> float:
+    """The decade j of tau in [10^j, 10^(j+1)); -inf for tau <= 0."""
+    return math.floor(math.log10(tau)) if tau > 0 else -math.inf
+
+
+def distribution_entries(snap, scene: Scene, k: int) -> list[dict]:
+    """The histograms of sample k: the speed, and the spin magnitude where it is defined."""
+    out = []
+    for q in DISTRIBUTION_QUANTITIES:
+        counts = distribution(snap, scene, q)
+        if counts is not None:
+            out.append({"sample": k, "quantity": q, "counts": [int(c) for c in counts]})
+    return out
 
 
 class Runner:
@@ -100,8 +129,14 @@ class Runner:
     conditions; last, the trajectory with the run's metadata."""
 
     def __init__(self, scene: Scene, out_dir: Path | None = None, progress: bool = False,
-                 checkpoint_every: float | None = None, engine: str | Engine = "fast"):
+                 checkpoint_every: float | None = None, engine: str | Engine = "fast",
+                 distributions: bool = False):
         self.scene = scene
+        self.distributions = bool(distributions)
+        # the histograms kept (first sample, one per decade of tau) and those of the latest
+        # sample when it is not one of them (the last sample, if the run ends there)
+        self._dist_taken: list[dict] = []
+        self._dist_latest: list[dict] = []
         self.out = Path(out_dir) if out_dir is not None else None
         self.progress = progress
         self.checkpoint_every = checkpoint_every
@@ -118,6 +153,8 @@ class Runner:
                 "code_fingerprint": code_fingerprint(type(e)), "scene": self.scene.to_dict(),
                 "next_sample": k, "rows": rows, "wall_seconds": wall,
                 "compile_seconds": e.compile_seconds}
+        if self.distributions:
+            meta["distributions"] = {"taken": self._dist_taken, "latest": self._dist_latest}
         buf = io.BytesIO()
         np.savez(buf, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8),
                  **state_to_arrays(e.state))
@@ -152,6 +189,8 @@ class Runner:
         sc, e = self.scene, self.engine
         wall0 = _time.perf_counter()
         tau_per_t = theory.tau_from_t(sc.dimension, sc.volume_fraction, 1.0)
+        if resume is not None:
+            self._restore_distributions(resume["meta"])
         # Ctrl-C: while starting (compiling, equilibrating) it interrupts at once; in the event
         # loop it sets a flag that is answered at the next chunk boundary
         old = signal.signal(signal.SIGINT, self._on_sigint) if _main_thread() else None
@@ -199,7 +238,10 @@ class Runner:
                             raise InelasticCollapse(message, self._trajectory(rows, meta))
                         ev0, n_chunk0, t_chunk0 = e.collisions_by_particle(), e.collisions, e.time
                 else:
-                    rows.append(sample_row(e, sc, times[k], tau_per_t))
+                    row, snap = _sample(e, sc, times[k], tau_per_t)
+                    rows.append(row)
+                    if self.distributions:
+                        self._take_distributions(snap, rows)
                     k += 1
                     if rows[-1][2] <= sc.stop.temperature:
                         stopped = "temperature"
@@ -236,7 +278,34 @@ class Runner:
 
     def _trajectory(self, rows, meta) -> Trajectory:
         columns = list(BASE_COLUMNS) + list(self.scene.observables)
-        return Trajectory(pd.DataFrame(rows, columns=columns), self.scene, meta)
+        samples = pd.DataFrame(rows, columns=columns)
+        dist = None
+        if self.distributions:
+            dist = distributions_frame(self._dist_taken + self._dist_latest, samples, self.engine.N)
+        return Trajectory(samples, self.scene, meta, distributions=dist)
+
+    # ---- distributions ------------------------------------------------------------------------
+    def _take_distributions(self, snap, rows):
+        """After sample k = len(rows) - 1: keep its histograms if it is the first sample or the
+        first of its decade of tau, else hold them as the latest (the last, if the run ends)."""
+        k = len(rows) - 1
+        entries = distribution_entries(snap, self.scene, k)
+        if k == 0 or _decade(rows[k][1]) > _decade(rows[k - 1][1]):
+            self._dist_taken.extend(entries)
+            self._dist_latest = []
+        else:
+            self._dist_latest = entries
+
+    def _restore_distributions(self, meta: dict):
+        d = meta.get("distributions")
+        if d is None:
+            if self.distributions:
+                raise CheckpointError("the checkpoint was written by a run without distributions; "
+                                      "they cannot be added to a resumed run (rerun the scene)")
+            return
+        self.distributions = True  # a resumed run keeps them
+        self._dist_taken = [dict(x) for x in d["taken"]]
+        self._dist_latest = [dict(x) for x in d["latest"]]
 
     def _collapse(self, ev0, n0, t0, G) -> str | None:
         """Inelastic collapse: K collisions in less than 1e-6 of the time the Enskog rate at the
@@ -293,14 +362,17 @@ class Runner:
 
 
 def run(scene: Scene, engine: str | Engine = "fast", out_dir: str | Path | None = None,
-        progress: bool = False, checkpoint_every: float | None = None) -> Trajectory:
+        progress: bool = False, checkpoint_every: float | None = None,
+        distributions: bool = False) -> Trajectory:
     """Run one scene to its stop conditions and return the :class:`Trajectory`.
 
     ``engine``: a registry name (``"fast"``, ``"reference"``) or an engine instance.  With
     ``out_dir``, checkpoints (every ``checkpoint_every`` collisions per particle) and Ctrl-C
-    write ``out_dir/checkpoint.npz``; the trajectory itself is written by ``Trajectory.write``."""
+    write ``out_dir/checkpoint.npz``; the trajectory itself is written by ``Trajectory.write``.
+    ``distributions``: also the speed and spin distributions at a few samples
+    (``Trajectory.distributions``, written as distributions.csv; see the module docstring)."""
     return Runner(scene, out_dir, progress=progress, checkpoint_every=checkpoint_every,
-                  engine=engine).run()
+                  engine=engine, distributions=distributions).run()
 
 
 def _main_thread() -> bool:

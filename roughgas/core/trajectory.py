@@ -1,4 +1,6 @@
-"""The result of a run, the same type for every engine: samples plus metadata."""
+"""The result of a run, the same type for every engine: samples plus metadata, and the velocity
+and spin distributions at a few samples where the run was asked for them (``distributions.csv``,
+:data:`DISTRIBUTION_COLUMNS`)."""
 from __future__ import annotations
 
 import json
@@ -7,14 +9,39 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
+from .observables import BIN_WIDTH
 from .scene import Scene
 
-__all__ = ["Trajectory", "BASE_COLUMNS", "write_atomic", "versions"]
+__all__ = ["Trajectory", "BASE_COLUMNS", "DISTRIBUTION_COLUMNS", "distributions_frame",
+           "write_atomic", "versions"]
 
 #: the columns of energies.csv, in this order, followed by the observables the scene asks for
 BASE_COLUMNS = ("t", "tau", "T", "R", "collisions_per_particle")
+#: the columns of distributions.csv: quantity "v" (speed |v - V|) or "omega" (spin magnitude);
+#: x the bin centre in thermal units (v / sqrt(2 T_tr), omega / sqrt(2 T_rot / I)); density with
+#: sum(density) * bin width = 1 (see :func:`roughgas.core.observables.distribution`)
+DISTRIBUTION_COLUMNS = ("t", "tau", "quantity", "x", "density")
+
+
+def distributions_frame(entries: list[dict], samples: pd.DataFrame, particles: int) -> pd.DataFrame:
+    """distributions.csv as a DataFrame from the runner's entries ``{"sample": k, "quantity":
+    q, "counts": [...]}`` (histograms of :func:`~.observables.distribution`, bins of width
+    BIN_WIDTH from 0): t and tau of sample k, every bin's centre and count / (N BIN_WIDTH)."""
+    parts = []
+    for e in entries:
+        counts = np.asarray(e["counts"], dtype=np.int64)
+        j = np.arange(len(counts))
+        row = samples.iloc[int(e["sample"])]
+        parts.append(pd.DataFrame({
+            "t": np.full(len(j), float(row["t"])), "tau": np.full(len(j), float(row["tau"])),
+            "quantity": e["quantity"], "x": (j + 0.5) * BIN_WIDTH,
+            "density": counts / (particles * BIN_WIDTH)}))
+    if not parts:
+        return pd.DataFrame({c: [] for c in DISTRIBUTION_COLUMNS})
+    return pd.concat(parts, ignore_index=True)[list(DISTRIBUTION_COLUMNS)]
 
 
 def versions() -> dict:
@@ -57,17 +84,25 @@ def write_atomic(path: Path, text: str):
 @dataclass
 class Trajectory:
     """Samples at the scene's times (a DataFrame with BASE_COLUMNS + observables), the scene,
-    and the run metadata (engine, seed, versions, effects used, event counts, wall time)."""
+    and the run metadata (engine, seed, versions, effects used, event counts, wall time);
+    ``distributions`` (a DataFrame of DISTRIBUTION_COLUMNS) only where the run was asked for
+    them, else None and no distributions.csv."""
     samples: pd.DataFrame
     scene: Scene
     metadata: dict = field(default_factory=dict)
+    distributions: pd.DataFrame | None = None
 
     def energies_csv(self) -> str:
         return self.samples.to_csv(index=False, float_format="%.17g")
+
+    def distributions_csv(self) -> str:
+        return self.distributions.to_csv(index=False, float_format="%.17g")
 
     def write(self, out_dir: str | Path):
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         write_atomic(out / "energies.csv", self.energies_csv())
+        if self.distributions is not None:
+            write_atomic(out / "distributions.csv", self.distributions_csv())
         meta = {**self.metadata, "scene": self.scene.to_dict()}
         write_atomic(out / "run.json", json.dumps(meta, indent=2, sort_keys=True, default=str) + "\n")
