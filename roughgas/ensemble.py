@@ -52,7 +52,7 @@ ENSEMBLE_COLUMNS = ["t", "tau", "T_mean", "T_sem", "R_mean", "R_sem",
 MAX_SEEDS = 10_000
 
 #: the files a run writes into its folder; --force deletes these (and only these) of a stale run
-RUN_FILES = ("energies.csv", "run.json", CHECKPOINT, "scene.toml")
+RUN_FILES = ("energies.csv", "run.json", CHECKPOINT, "scene.toml", "distributions.csv")
 
 
 class StaleResult(UsageError):
