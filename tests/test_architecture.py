@@ -10,7 +10,6 @@ import pytest
 
 from roughgas.core import sources
 from roughgas.core.scene import load_scene
-from roughgas.engines import ENGINES
 from roughgas.runner import Runner
 
 DATA = Path(__file__).with_name("data")
@@ -132,10 +131,11 @@ def test_public_api():
 ANCHORS = sorted(p.stem for p in DATA.glob("anchor_*.csv"))
 
 
-@pytest.mark.parametrize("engine", sorted(ENGINES))
+@pytest.mark.parametrize("engine", ["fast", "reference"])
 @pytest.mark.parametrize("name", ANCHORS)
 def test_not_one_event_changed(name, engine):
-    """energies.csv written before the engine interface existed, byte for byte."""
+    """energies.csv written by the event-driven engines before the engine interface existed,
+    byte for byte (the DSMC engine simulates another model and has no such anchor)."""
     sc = load_scene(DATA / f"{name}.toml")
     got = Runner(sc, engine=engine).run().energies_csv()
     assert got == (DATA / f"{name}.csv").read_text()
