@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from .core.engine import Engine
+from .dsmc.engine import DSMCEngine
 from .fast import FastEngine
 from .reference import ReferenceEngine
 
 __all__ = ["ENGINES", "engine_class", "UnknownEngine"]
 
 ENGINES: dict[str, type[Engine]] = {
+    "dsmc": DSMCEngine,
     "fast": FastEngine,
     "reference": ReferenceEngine,
 }

@@ -1,0 +1,207 @@
+"""The DSMC loop of one (dimension, rotation, collision law): a template module.
+
+:func:`roughgas.dsmc.kernels.build` writes a copy of this file with the flags and the law below
+set into the numba cache folder and imports it, so that each variant consists of module-level
+functions that numba caches on disk.  The algorithm is described in :mod:`roughgas.dsmc.engine`.
+
+State layout (arrays of :class:`roughgas.dsmc.engine.DSMCState`): v (N, D) velocities and w
+(N, 1 or 3) spins in the scaled unit (physical = stored * 2**ints[EXP]); ints = [collisions,
+collisions since the start, EXP, pending i, pending j]; reals = [time of the last collision,
+time of the pending collision, VMAX2 = a bound of max |v - V|^2, V = (VX, VY, VZ) the
+reference velocity of the majorant], all in the scaled unit but the times.
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+from roughgas.dsmc.kernels import (COLLISION_FUNCTIONS, INF, NO_EVENTS, REACHED_COLLISIONS,
+                                   REACHED_TIME, _JIT, LOW32, S32, lemire_local, normal_2d,
+                                   normal_3d, splitmix, to_mid)
+
+THREE_D = False  # @flag dimension == 3
+ROT = False  # @flag rotation
+LAW = "constant_restitution"  # @law
+D = 3 if THREE_D else 2
+collide = COLLISION_FUNCTIONS[LAW][(D, ROT)]
+RADIUS = 0.5
+
+NCOLL, NTOTAL, EXP, PI, PJ = 0, 1, 2, 3, 4
+TIME, PEND_T, VMAX2, VREF = 0, 1, 2, 3
+C_COLL = 0
+#: the majorant 2 max|v| is inflated by this factor, so that round-off in |g|^2 can never
+#: make it smaller than a relative speed
+SAFETY = 1.0 + 2.0 ** -40
+#: the running product of uniforms is turned into a logarithm below this (no underflow)
+TINY = 2.0 ** -900
+
+
+@njit(**_JIT)
+def refresh(v, w, ints, reals):
+    """The exact rescaling by a power of two (x4 in |v|^2 per step) that brings max |v|^2 into
+    [1/4, 4) (velocities, spins times 2^m, EXP minus m); then the reference velocity V = the
+    mean velocity and the exact bound max |v - V|^2 of the majorant.  Any fixed V gives a true
+    bound, |v_i - v_j| <= |v_i - V| + |v_j - V|; the mean keeps it tight when the gas has
+    cooled so far that the centre-of-mass drift left by round-off is not small against the
+    thermal speeds."""
+    N = v.shape[0]
+    m2 = 0.0
+    for i in range(N):
+        s = v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]
+        if THREE_D:
+            s += v[i, 2] * v[i, 2]
+        if s > m2:
+            m2 = s
+    m = 0
+    if m2 > 0.0 and math.isfinite(m2):
+        while m2 < 0.25:
+            m2 *= 4.0
+            m += 1
+        while m2 >= 4.0:
+            m2 *= 0.25
+            m -= 1
+    if m != 0:
+        f = math.ldexp(1.0, m)
+        for i in range(N):
+            for d in range(D):
+                v[i, d] *= f
+        if ROT:
+            for i in range(w.shape[0]):
+                for d in range(w.shape[1]):
+                    w[i, d] *= f
+        ints[EXP] -= m
+    for d in range(D):
+        c = 0.0
+        for i in range(N):
+            c += v[i, d]
+        reals[VREF + d] = c / N
+    r2 = 0.0
+    for i in range(N):
+        s = 0.0
+        for d in range(D):
+            x = v[i, d] - reals[VREF + d]
+            s += x * x
+        if s > r2:
+            r2 = s
+    reals[VMAX2] = r2
+
+
+@njit(**_JIT)
+def schedule(v, rng, ints, reals, lam0, thr_n, thr_n1):
+    """The next accepted candidate after the collision at reals[TIME]: candidates at total rate
+    Lambda = lam0 * u_max (u_max = 2 max|v - V|, physical), a uniform ordered pair i != j each,
+    accepted with probability |v_i - v_j| / u_max.  The waiting time to the accepted one is the
+    sum of one Exp(1) per candidate over Lambda, computed as -log of the product of uniforms."""
+    N = v.shape[0]
+    umax = 2.0 * math.sqrt(reals[VMAX2]) * SAFETY
+    lam = lam0 * math.ldexp(umax, ints[EXP])
+    if not (lam > 0.0) or not math.isfinite(lam):
+        reals[PEND_T] = INF
+        ints[PI] = -1
+        ints[PJ] = -1
+        return
+    prod = 1.0
+    acc = 0.0
+    n = np.uint64(N)
+    n1 = np.uint64(N - 1)
+    tn = np.uint64(thr_n)
+    tn1 = np.uint64(thr_n1)
+    st = rng[0]             # the generator's state in a register for the loop
+    while True:
+        # i from the high, j from the low 32 bits of one output (Lemire: exactly uniform)
+        st, z = splitmix(st)
+        st, i = lemire_local(z >> S32, n, tn, st)
+        st, j = lemire_local(z & LOW32, n1, tn1, st)
+        if j >= i:
+            j += 1
+        st, z = splitmix(st)
+        prod *= to_mid(z)
+        if prod < TINY:
+            acc -= math.log(prod)
+            prod = 1.0
+        st, z = splitmix(st)
+        u = to_mid(z) * umax
+        gx = v[i, 0] - v[j, 0]
+        gy = v[i, 1] - v[j, 1]
+        g2 = gx * gx + gy * gy
+        if THREE_D:
+            gz = v[i, 2] - v[j, 2]
+            g2 += gz * gz
+        if u * u < g2:
+            break
+    rng[0] = st
+    acc -= math.log(prod)
+    reals[PEND_T] = reals[TIME] + acc / lam
+    ints[PI] = i
+    ints[PJ] = j
+
+
+@njit(**_JIT)
+def run(t_limit, max_coll, v, w, count, rng, ints, reals, counters, coef, lam0, period,
+        thr_n, thr_n1):
+    """Carry out the pending collisions with time < t_limit until ints[NCOLL] reaches
+    max_coll; returns the status of the engine interface."""
+    cn = coef[0]
+    eta = coef[1]
+    cw = coef[2]
+    rx = reals[VREF]
+    ry = reals[VREF + 1]
+    rz = reals[VREF + 2]
+    while True:
+        t = reals[PEND_T]
+        if t == INF:
+            return NO_EVENTS
+        if not (t < t_limit):
+            return REACHED_TIME
+        i = ints[PI]
+        j = ints[PJ]
+        gx = v[i, 0] - v[j, 0]
+        gy = v[i, 1] - v[j, 1]
+        if THREE_D:
+            gz = v[i, 2] - v[j, 2]
+            g = math.sqrt(gx * gx + gy * gy + gz * gz)
+            nx, ny, nz = normal_3d(rng, gx, gy, gz, g)
+            if ROT:
+                o = collide(nx, ny, nz, v[i, 0], v[i, 1], v[i, 2], v[j, 0], v[j, 1], v[j, 2],
+                            w[i, 0], w[i, 1], w[i, 2], w[j, 0], w[j, 1], w[j, 2], cn, eta, cw, RADIUS)
+                w[i, 0], w[i, 1], w[i, 2] = o[6], o[7], o[8]
+                w[j, 0], w[j, 1], w[j, 2] = o[9], o[10], o[11]
+            else:
+                o = collide(nx, ny, nz, v[i, 0], v[i, 1], v[i, 2], v[j, 0], v[j, 1], v[j, 2], cn)
+            v[i, 0], v[i, 1], v[i, 2] = o[0], o[1], o[2]
+            v[j, 0], v[j, 1], v[j, 2] = o[3], o[4], o[5]
+            s1 = (o[0] - rx) ** 2 + (o[1] - ry) ** 2 + (o[2] - rz) ** 2
+            s2 = (o[3] - rx) ** 2 + (o[4] - ry) ** 2 + (o[5] - rz) ** 2
+        else:
+            g = math.sqrt(gx * gx + gy * gy)
+            nx, ny = normal_2d(rng, gx, gy, g)
+            if ROT:
+                o = collide(nx, ny, v[i, 0], v[i, 1], v[j, 0], v[j, 1], w[i, 0], w[j, 0],
+                            cn, eta, cw, RADIUS)
+                w[i, 0] = o[4]
+                w[j, 0] = o[5]
+            else:
+                o = collide(nx, ny, v[i, 0], v[i, 1], v[j, 0], v[j, 1], cn)
+            v[i, 0], v[i, 1] = o[0], o[1]
+            v[j, 0], v[j, 1] = o[2], o[3]
+            s1 = (o[0] - rx) ** 2 + (o[1] - ry) ** 2
+            s2 = (o[2] - rx) ** 2 + (o[3] - ry) ** 2
+        # a collision can raise one speed: the majorant follows at once
+        if s1 > reals[VMAX2]:
+            reals[VMAX2] = s1
+        if s2 > reals[VMAX2]:
+            reals[VMAX2] = s2
+        reals[TIME] = t
+        ints[NCOLL] += 1
+        ints[NTOTAL] += 1
+        counters[C_COLL] += 1
+        count[i] += 1
+        count[j] += 1
+        if ints[NTOTAL] % period == 0:
+            refresh(v, w, ints, reals)
+            rx = reals[VREF]
+            ry = reals[VREF + 1]
+            rz = reals[VREF + 2]
+        schedule(v, rng, ints, reals, lam0, thr_n, thr_n1)
+        if ints[NCOLL] >= max_coll:
+            return REACHED_COLLISIONS

@@ -1,0 +1,259 @@
+"""The DSMC engine: direct simulation Monte Carlo of the homogeneous Enskog-Boltzmann equation.
+
+One abstraction: :class:`DSMCEngine` implements the engine interface of
+:mod:`roughgas.core.engine` over a :class:`DSMCState` of velocities and spins only (no
+positions), advanced by the compiled loop of :mod:`._variant`.  Molecular chaos holds exactly
+(any pair may collide, independently of where it is); the velocity distribution is whatever the
+collisions make it.  This is the rung between the Gaussian theory and the event-driven engines:
+it keeps molecular chaos and drops only the Gaussian assumption (issue 14).
+
+The process (an exact Markov jump process, no time step).  Every unordered pair {i, j}
+collides at rate k E_n[max(0, -g.n)] = k c_D |g|, g = v_i - v_j, with the normal n uniform on
+the unit circle/sphere in that average; c_D = E_n[max(0, -ghat.n)] = 1/pi in 2D and 1/4 in 3D.
+Given that the pair collides, n has density proportional to max(0, -g.n) (the flux weight; drawn
+directly, :mod:`.kernels`), so (v_i - v_j).n < 0: the pair approaches in the physics
+convention (n from particle 2 to particle 1), which matters since the rough rule is not
+symmetric under n -> -n.  Simulated with a majorant (thinning): candidates at the total rate
+Lambda = [N (N - 1)/2] k c_D u_max, a uniform ordered pair each, accepted with probability
+|g| / u_max, where u_max = 2 max_i |v_i - V| (times 1 + 2^-40 against round-off) >=
+|v_i - V| + |v_j - V| >= |g| is a true bound for any fixed V (the mean velocity at the last
+recomputation: it keeps the bound tight when the round-off drift of the centre of mass is no
+longer small against the thermal speeds); after each collision it is raised to the new speeds at once (a
+collision can increase one speed), and every ``period`` collisions it is recomputed exactly.
+Rejections change nothing, so the state holds only the next *accepted* candidate (pair and
+time, the waiting time being the sum of one Exp(1)/Lambda per candidate); a call of
+``advance(t_limit, ...)`` carries out the pending collisions with time < t_limit, so chunk
+and checkpoint boundaries change nothing (tested).
+
+The collision frequency.  For a Maxwellian of temperature T, g has variance 2T per component
+and E[c_D |g|] = sqrt(T/pi) in both dimensions (2D: E|g| = sqrt(pi T), c_D = 1/pi; 3D:
+E|g| = 4 sqrt(T/pi), c_D = 1/4).  Each particle has N - 1 partners, so the mean collision rate
+per particle is (N - 1) k sqrt(T/pi); choosing
+
+    k = G sqrt(pi) / (2 (N - 1)),   G = :func:`time_scale` (Eqs. 14/20 with g(2a), Eqs. 23/24),
+
+makes it nu_E = G T^(1/2) / 2, the Enskog frequency of the event-driven runs (for n = N/V this
+is k = S_D sigma^(D-1) g(2a) / V * N/(N - 1), S_D = 2 pi, 4 pi: the Enskog-Boltzmann collision
+kernel with the density of the N - 1 partners taken as N/V).  So t, tau and collisions per
+particle mean what they mean in the event-driven runs.  Lambda = lam0 * u_max with
+lam0 = N G sqrt(pi) c_D / 4.
+
+Exact rescaling.  Velocities and spins are stored as physical / 2^EXP (EXP an integer in the
+state); when the bound of max |v|^2 leaves [1/4, 4) at a recomputation, both are multiplied by
+a power of two (exact in binary floating point, as is the collision rule under it: it is linear
+in (v, omega)).  Rates and times use the physical u_max = u_max_scaled * 2^EXP (exact), so the
+run does not depend on the rescaling at all, and cooling over hundreds of decades loses
+nothing.  T, R and snapshots are physical.
+
+Random numbers: SplitMix64 (:mod:`.kernels`) with its state in the state, seeded from the
+scene's seed: the same scene and seed give a bit-identical energies.csv.
+
+The run: the initial velocities of :func:`roughgas.core.initial.initial_positions_velocities`
+(its positions are not used), ``scene.equilibration`` collisions per particle with the elastic
+smooth law (row 1 of the coefficients), then the quench as in the event-driven engines: T = 1
+exactly (v *= 1/sqrt(T)), R = 0, t = 0, counters reset, ``counters["equilibration_collisions"]``
+the number of equilibration collisions.
+
+What has no meaning here: positions.  ``snapshot().positions`` are placeholders, the sites of
+the lattice of the scene in order (distinct and inside the box, so that the runner's state
+check on resume passes); they do not move and mean nothing.  The t_c model (it needs the time
+since a particle's last collision with its neighbours in space; refused with a SceneError) and
+inelastic collapse (a clustering in space; with molecular chaos it cannot occur) do not exist.
+
+Memory: state bytes per particle = 8 D (velocities) + 8 (2D - 3) with rotation (spins) + 8
+(collision counts): 56 in 3D rough, 24 in 2D smooth; the placeholder positions, made once on
+the first snapshot, add 8 D.
+"""
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.engine import C, Engine
+from ..core.initial import initial_positions_velocities
+from ..core.observables import sum_squares
+from ..core.scene import SceneError, lattice_sites_per_side
+from ..core.units import RADIUS, number_density
+from . import kernels as K
+
+__all__ = ["DSMCEngine", "DSMCState", "time_scale", "contact_g", "collision_rate_constant",
+           "mean_flux_factor"]
+
+NCOLL, NTOTAL, EXP, PI, PJ = 0, 1, 2, 3, 4
+TIME, PEND_T, VMAX2, VREF = 0, 1, 2, 3
+
+
+def contact_g(dim: int, volume_fraction: float) -> float:
+    """g(2a): Eq. (23) in 2D (Henderson), Eq. (24) in 3D (Carnahan-Starling); a copy of
+    :func:`roughgas.theory.constants.contact_g` (the engine may not import the theory; the
+    tests check that they agree)."""
+    rho = float(volume_fraction)
+    if dim == 2:
+        return (1.0 - 7.0 * rho / 16.0) / (1.0 - rho) ** 2
+    return (1.0 - rho / 2.0) / (1.0 - rho) ** 3
+
+
+def time_scale(dim: int, volume_fraction: float) -> float:
+    """G of Eq. (14), 8 a (N/V) sqrt(pi/m) g(2a), in 2D and of Eq. (20),
+    8 (2a)^2 (N/V) sqrt(pi/m) g(2a), in 3D (m = 1): nu_E = G T^(1/2)/2.  A copy of
+    :func:`roughgas.theory.time_scale` (tested to agree)."""
+    n = number_density(dim, volume_fraction)
+    g = contact_g(dim, volume_fraction)
+    a = RADIUS
+    return 8.0 * a * n * math.sqrt(math.pi) * g if dim == 2 else 8.0 * (2 * a) ** 2 * n * math.sqrt(math.pi) * g
+
+
+def mean_flux_factor(dim: int) -> float:
+    """c_D = E[max(0, -ghat.n)] over n uniform on the unit circle (1/pi) or sphere (1/4)."""
+    return 1.0 / math.pi if dim == 2 else 0.25
+
+
+def collision_rate_constant(dim: int, volume_fraction: float, particles: int) -> float:
+    """k of the pair rate k E_n[max(0, -g.n)]: G sqrt(pi) / (2 (N - 1)) (module docstring)."""
+    return time_scale(dim, volume_fraction) * math.sqrt(math.pi) / (2.0 * (particles - 1))
+
+
+@dataclass
+class DSMCState:
+    """Every array of a DSMC run (what a checkpoint holds); indices into ints and reals: see
+    :mod:`._variant`."""
+    v: np.ndarray         # (N, D) velocities / 2^EXP
+    w: np.ndarray         # (N, 1 or 3) spins / 2^EXP with rotation, else (0, 1 or 3)
+    count: np.ndarray     # (N,) collisions of each particle since the start
+    rng: np.ndarray       # (1,) uint64 SplitMix64 state
+    ints: np.ndarray      # (5,) collisions since the quench, since the start, EXP, pending i, j
+    reals: np.ndarray     # (6,) time of the last collision, of the pending one, bound of
+                          # max|v - V|^2, V (3, zero-padded in 2D) the majorant's reference
+    counters: np.ndarray  # (len(COUNTERS),) int64
+
+
+class DSMCEngine(Engine):
+    """DSMC of the homogeneous Enskog-Boltzmann equation; see the module docstring."""
+
+    name = "dsmc"
+
+    def __init__(self, scene, log_capacity: int = 0):
+        if scene.contact_time > 0.0:
+            raise SceneError(f"contact_time = {scene.contact_time:g}: the t_c model needs the "
+                             f"particles' positions in space, which the dsmc engine does not have "
+                             f"(use contact_time = 0, or the fast or reference engine)")
+        if scene.particles < 2:
+            raise SceneError("particles: the dsmc engine needs at least 2")
+        if scene.particles >= 2 ** 31:
+            raise SceneError(f"particles = {scene.particles}: the dsmc engine takes fewer than 2^31")
+        super().__init__(scene, log_capacity)
+        D, N = self.D, self.N
+        self.rotating = self.effects.rotation
+        self.kern = K.build(D, self.rotating, self.law.name)
+        self.coef = np.array(self.coefficients, dtype=float)
+        self.G = time_scale(D, scene.volume_fraction)
+        self.lam0 = N * self.G * math.sqrt(math.pi) * mean_flux_factor(D) / 4.0
+        #: the exact majorant is recomputed (and the velocities rescaled) every this many
+        #: collisions since the start: one collision per particle
+        self.period = max(1, N // 2)
+        self.thr_n = K.lemire_threshold(N)
+        self.thr_n1 = K.lemire_threshold(N - 1)
+        self._positions = None
+
+    def variant(self) -> dict:
+        return {**super().variant(), "majorant_refresh_period": self.period,
+                "random_numbers": "splitmix64"}
+
+    # ---- state -------------------------------------------------------------------------------
+    def _allocate(self) -> DSMCState:
+        D, N = self.D, self.N
+        ns = 1 if D == 2 else 3
+        return DSMCState(v=np.zeros((N, D)), w=np.zeros((N if self.effects.rotation else 0, ns)),
+                         count=np.zeros(N, np.int64), rng=K.seed_state(self.scene.seed),
+                         ints=np.array([0, 0, 0, -1, -1], np.int64),
+                         reals=np.array([0.0, math.inf, 0.0, 0.0, 0.0, 0.0]),
+                         counters=np.zeros(7, np.int64))
+
+    def _run(self, t_limit, max_coll, coef) -> int:
+        s = self.state
+        return self.kern.run(float(t_limit), int(max_coll), s.v, s.w, s.count, s.rng, s.ints,
+                             s.reals, s.counters, coef, self.lam0, self.period, self.thr_n, self.thr_n1)
+
+    def _begin(self):
+        """Exact majorant and scale, then the first pending collision after reals[TIME]."""
+        s = self.state
+        self.kern.refresh(s.v, s.w, s.ints, s.reals)
+        self.kern.schedule(s.v, s.rng, s.ints, s.reals, self.lam0, self.thr_n, self.thr_n1)
+
+    # ---- the engine interface -----------------------------------------------------------------
+    def _advance(self, t_limit: float, max_collisions: int) -> int:
+        return self._run(t_limit, max_collisions, self.coef[0])
+
+    def _start(self):
+        sc, s = self.scene, self.state
+        _, vel = initial_positions_velocities(sc)
+        s.v[:] = vel
+        s.w[:] = 0.0
+        s.ints[:] = [0, 0, 0, -1, -1]
+        s.reals[:] = [0.0, math.inf, 0.0, 0.0, 0.0, 0.0]
+        c0 = _time.perf_counter()
+        self._begin()
+        self._run(-math.inf, 0, self.coef[1])  # compiles (or loads) the loop
+        self.compile_seconds = _time.perf_counter() - c0
+        target = int(round(sc.equilibration * self.N / 2))
+        # elastic smooth (row 1): with rotation the rough function with eta = c_w = 0, which
+        # gives bitwise the smooth velocities and leaves the spins at 0 (as the fast engine)
+        if target > 0 and self._run(math.inf, target, self.coef[1]) != K.REACHED_COLLISIONS:
+            raise RuntimeError("no further event during equilibration")
+        equilibration = int(s.ints[NCOLL])
+        # the quench: physical velocities, T = 1 exactly, R = 0, t = 0
+        v = np.ldexp(s.v, int(s.ints[EXP]))
+        T = sum_squares(v) / (self.N * self.D)
+        s.v[:] = v * (1.0 / math.sqrt(T))
+        s.w[:] = 0.0
+        s.ints[:] = [0, 0, 0, -1, -1]
+        s.reals[:] = [0.0, math.inf, 0.0, 0.0, 0.0, 0.0]
+        s.count[:] = 0
+        s.counters[:] = 0
+        s.counters[C.EQUILIBRATION] = equilibration
+        self._begin()
+
+    def _start_from(self, pos, vel, spin):
+        s = self.state
+        s.v[:] = vel
+        s.w[:] = 0.0
+        if self.rotating and spin is not None:
+            s.w[:] = spin.reshape(s.w.shape)
+        s.ints[:] = [0, 0, 0, -1, -1]
+        s.reals[:] = [0.0, math.inf, 0.0, 0.0, 0.0, 0.0]
+        self._begin()
+
+    def _time(self) -> float:
+        return float(self.state.reals[TIME])
+
+    def _collisions(self) -> int:
+        return int(self.state.ints[NCOLL])
+
+    def _collisions_by_particle(self):
+        return self.state.count.copy()
+
+    def placeholder_positions(self) -> np.ndarray:
+        """The first N sites of the scene's lattice, in order: distinct, inside the box, fixed;
+        they mean nothing (DSMC has no positions)."""
+        if self._positions is None:
+            n = lattice_sites_per_side(self.D, self.N)
+            idx = np.stack(np.unravel_index(np.arange(self.N), (n,) * self.D), axis=1)
+            self._positions = (idx + 0.5) * (self.L / n)
+            self._positions.setflags(write=False)
+        return self._positions
+
+    def _arrays_at(self, t: float):
+        """Physical velocities and spins; positions: :meth:`placeholder_positions`."""
+        s = self.state
+        e = int(s.ints[EXP])
+        vel = np.ldexp(s.v, e)
+        spin = np.ldexp(s.w, e) if self.rotating else None
+        return vel, spin, self.placeholder_positions()
+
+    @property
+    def exponent(self) -> int:
+        """EXP: physical velocities and spins are the stored ones times 2^EXP."""
+        return int(self.state.ints[EXP])

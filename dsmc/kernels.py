@@ -1,0 +1,239 @@
+"""The compiled pieces of the DSMC engine: the random numbers, the flux-weighted contact normal,
+the collision laws, and :func:`build`, which returns the compiled event loop of one variant.
+
+Random numbers: SplitMix64 (Steele, Lea and Flood, OOPSLA 2014; passes BigCrush), a 64-bit
+counter state kept in the engine's state array ``rng`` (so a checkpoint resumes bit for bit).
+Uniform indices in [0, n) by Lemire's multiply-shift with rejection (exactly uniform, no modulo
+bias); uniform reals from the top 53 bits.
+
+The contact normal of an accepted pair (relative velocity g = v1 - v2, unit vector ghat) is drawn
+directly from the flux-weighted law, density proportional to max(0, -g.n) on the unit circle or
+sphere, so no second rejection is needed:
+
+* 2D: with n = -(cos(theta) ghat + sin(theta) ghat_perp), theta in (-pi/2, pi/2) has density
+  cos(theta)/2, whose distribution function is (1 + sin(theta))/2: sin(theta) = 2U - 1 and
+  cos(theta) = sqrt(1 - sin^2) (no trigonometric function);
+* 3D: n = -(ghat + m)/|ghat + m| with m uniform on the sphere (Marsaglia 1972).  The point
+  p = ghat + m is uniform on the unit sphere about ghat, which passes through the origin; seen
+  from the origin at angle theta from ghat it lies at distance 2 cos(theta), and the triangle
+  (origin, centre, p) is isosceles, so the area element is dA = (2 cos theta)^2 dOmega / cos theta
+  = 4 cos(theta) dOmega: the direction has density proportional to cos(theta) on the hemisphere
+  about ghat, which is the flux weight.
+
+In both, g.n < 0: the pair approaches in the physics convention (n from particle 2 to particle 1).
+"""
+from __future__ import annotations
+
+import importlib.util
+import math
+import os
+import sys
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from ..core.collision import LAWS
+from ..core.engine import Status
+from ..core.jit import JIT_OPTIONS as _JIT, cache_folder, jit, register_generated, VARIANT_PREFIX
+
+__all__ = ["build", "COLLISION_FUNCTIONS", "next_u64", "uniform_mid", "uniform_index",
+           "normal_2d", "normal_3d", "seed_state"]
+
+INF = math.inf
+REACHED_TIME, REACHED_COLLISIONS, NO_EVENTS = (int(Status.REACHED_TIME), int(Status.REACHED_COLLISIONS),
+                                               int(Status.NO_EVENTS))
+
+# The collision laws, compiled: the very functions of roughgas.core.physics that the other
+# engines call, as the law names them (law.function(D, rotation)).
+COLLISION_FUNCTIONS = {name: {(D, rot): jit(law.function(D, rot)) for D in (2, 3) for rot in (False, True)}
+                       for name, law in LAWS.items()}
+
+GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+M1 = np.uint64(0xBF58476D1CE4E5B9)
+M2 = np.uint64(0x94D049BB133111EB)
+S30, S27, S31, S32, S11 = (np.uint64(k) for k in (30, 27, 31, 32, 11))
+LOW32 = np.uint64(0xFFFFFFFF)
+TWO_M53 = 2.0 ** -53
+
+
+@jit(inline="always")
+def next_u64(rng):
+    """SplitMix64: the next 64-bit output; the state rng[0] advances by the golden gamma."""
+    s = rng[0] + GOLDEN
+    rng[0] = s
+    z = (s ^ (s >> S30)) * M1
+    z = (z ^ (z >> S27)) * M2
+    return z ^ (z >> S31)
+
+
+@jit(inline="always")
+def splitmix(s):
+    """SplitMix64 on a state held in a local variable: (new state, 64-bit output)."""
+    s = s + GOLDEN
+    z = (s ^ (s >> S30)) * M1
+    z = (z ^ (z >> S27)) * M2
+    return s, z ^ (z >> S31)
+
+
+@jit(inline="always")
+def to_mid(z):
+    """(k + 1/2) 2^-53 from the top 53 bits k of z: uniform in the open interval (0, 1)."""
+    return (np.float64(z >> S11) + 0.5) * TWO_M53
+
+
+@jit(inline="always")
+def lemire_local(x, n, threshold, s):
+    """:func:`lemire` on a local generator state s: (new state, index)."""
+    m = x * n
+    while (m & LOW32) < threshold:
+        s, z = splitmix(s)
+        m = (z >> S32) * n
+    return s, np.int64(m >> S32)
+
+
+@jit(inline="always")
+def uniform_mid(rng):
+    """A uniform real in the open interval (0, 1): (k + 1/2) 2^-53, k uniform in [0, 2^53)."""
+    return (np.float64(next_u64(rng) >> S11) + 0.5) * TWO_M53
+
+
+@jit(inline="always")
+def lemire(x, n, threshold, rng):
+    """Uniform in [0, n) from the 32-bit x (n < 2^32), Lemire's method: exact, rejecting the
+    low part below threshold = 2^32 mod n (then drawing new 32-bit numbers)."""
+    m = x * n
+    while (m & LOW32) < threshold:
+        m = (next_u64(rng) >> S32) * n
+    return np.int64(m >> S32)
+
+
+def lemire_threshold(n: int) -> int:
+    """2^32 mod n: the rejection threshold of :func:`lemire`."""
+    return (1 << 32) % n
+
+
+@jit(inline="always")
+def uniform_index(rng, n, threshold):
+    """A uniform integer in [0, n)."""
+    return lemire(next_u64(rng) >> S32, np.uint64(n), np.uint64(threshold), rng)
+
+
+@jit(inline="always")
+def normal_2d(rng, gx, gy, g):
+    """The flux-weighted contact normal in 2D for g = (gx, gy), |g| = g > 0 (module docstring)."""
+    hx = gx / g
+    hy = gy / g
+    s = 2.0 * uniform_mid(rng) - 1.0
+    c = math.sqrt(1.0 - s * s)
+    # ghat_perp = (-hy, hx)
+    return -(c * hx - s * hy), -(c * hy + s * hx)
+
+
+@jit(inline="always")
+def normal_3d(rng, gx, gy, gz, g):
+    """The flux-weighted contact normal in 3D for g = (gx, gy, gz), |g| = g > 0."""
+    hx = gx / g
+    hy = gy / g
+    hz = gz / g
+    while True:
+        x1 = 2.0 * uniform_mid(rng) - 1.0
+        x2 = 2.0 * uniform_mid(rng) - 1.0
+        s = x1 * x1 + x2 * x2
+        if s >= 1.0:
+            continue
+        f = 2.0 * math.sqrt(1.0 - s)
+        px = hx + x1 * f
+        py = hy + x2 * f
+        pz = hz + (1.0 - 2.0 * s)
+        p2 = px * px + py * py + pz * pz
+        if p2 > 1e-200:     # m = -ghat has probability zero
+            p = math.sqrt(p2)
+            return -px / p, -py / p, -pz / p
+
+
+@jit
+def sample_normals(rng, g, out):
+    """Flux-weighted normals for the relative velocity g (D,), one per row of out: for tests."""
+    D = g.shape[0]
+    gg = 0.0
+    for d in range(D):
+        gg += g[d] * g[d]
+    gn = math.sqrt(gg)
+    for k in range(out.shape[0]):
+        if D == 2:
+            out[k, 0], out[k, 1] = normal_2d(rng, g[0], g[1], gn)
+        else:
+            out[k, 0], out[k, 1], out[k, 2] = normal_3d(rng, g[0], g[1], g[2], gn)
+
+
+@jit
+def sample_indices(rng, n, threshold, out):
+    """Uniform indices in [0, n), for tests."""
+    for k in range(out.shape[0]):
+        out[k] = uniform_index(rng, n, threshold)
+
+
+def seed_state(seed: int) -> np.ndarray:
+    """The generator's state for a scene seed: SplitMix64 seeded with a hash of the seed and a
+    stream tag, so that the DSMC stream differs from the numpy PCG64 one of the initial state."""
+    x = (int(seed) * 0x2545F4914F6CDD1D + 0xD5A61266F0C9392C) % (1 << 64)
+    return np.array([x], dtype=np.uint64)
+
+
+# ------------------------------------------------------------------------ variants --
+class Kernels(NamedTuple):
+    """The compiled entry points of one variant."""
+    run: object
+    refresh: object
+    schedule: object
+
+
+_CACHE: dict = {}
+#: the template of the variants (read as text: a dependency for the fingerprint and the cache)
+__templates__ = ("_variant",)
+TEMPLATE = Path(__file__).with_name(__templates__[0] + ".py")
+
+
+def variant_source(D: int, rotation: bool, law: str) -> str:
+    """The template with its flags set; refuses if a flag line is not found exactly once."""
+    text = TEMPLATE.read_text()
+    for name, value in {"THREE_D": D == 3, "ROT": rotation}.items():
+        line = f"{name} = False  # @flag"
+        if text.count(line) != 1:
+            raise RuntimeError(f"DSMC variant template {TEMPLATE}: the flag line '{line}' occurs "
+                               f"{text.count(line)} times, not once")
+        text = text.replace(line, f"{name} = {value}  # @flag")
+    line = 'LAW = "constant_restitution"  # @law'
+    if text.count(line) != 1:
+        raise RuntimeError(f"DSMC variant template {TEMPLATE}: the law line '{line}' is missing")
+    if law not in COLLISION_FUNCTIONS:
+        raise RuntimeError(f"unknown collision law {law!r}")
+    return text.replace(line, f"LAW = {law!r}  # @law")
+
+
+def build(D: int, rotation: bool, law: str = "constant_restitution") -> Kernels:
+    """The DSMC loop of one (dimension, rotation, law), written from the template into the
+    numba cache folder as a module of its own, so numba caches its machine code on disk
+    (closures over compiled functions are recompiled in every process)."""
+    key = (D, rotation, law)
+    if key in _CACHE:
+        return _CACHE[key]
+    text = variant_source(D, rotation, law)
+    template = __name__.rpartition(".")[0] + "._variant"
+    tag = f"dsmc_{D}{int(rotation)}_{law}"
+    folder = cache_folder(template)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{VARIANT_PREFIX}{tag}.py"
+    if not path.exists() or path.read_text() != text:
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    register_generated(path, template)
+    spec = importlib.util.spec_from_file_location(f"{VARIANT_PREFIX}{tag}", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    kern = Kernels(run=mod.run, refresh=mod.refresh, schedule=mod.schedule)
+    _CACHE[key] = kern
+    return kern

@@ -1,0 +1,323 @@
+"""The DSMC engine (issue 14): the interface contracts, exact conservation, the Enskog collision
+frequency, reproducibility across chunk and checkpoint boundaries, and the gap to the Gaussian
+theory where it is known.  The long statistical checks are behind ``-m validation``."""
+import copy
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from roughgas import theory
+from roughgas.cli import main
+from roughgas.core.engine import state_from_arrays, state_to_arrays
+from roughgas.core.scene import SceneError, scene_from_dict
+from roughgas.core.units import moment_of_inertia
+from roughgas.dsmc import kernels as K
+from roughgas.dsmc.engine import DSMCEngine, contact_g, time_scale
+from roughgas.engines import ENGINES
+from roughgas.runner import Interrupted, Runner, load_checkpoint
+
+EPS = np.finfo(float).eps
+
+
+def scene(dim=3, N=200, rho=0.1, r=0.9, beta=0.0, seed=1, equilibration=2.0, **kw):
+    stop = kw.pop("stop", {"temperature": 1e-300, "time": 1e300})
+    return scene_from_dict(dict(dimension=dim, particles=N, volume_fraction=rho, restitution=r,
+                                tangential_restitution=beta, seed=seed,
+                                equilibration=equilibration, stop=stop, **kw))
+
+
+def started(sc):
+    e = DSMCEngine(sc)
+    e.start()
+    return e
+
+
+def a20(snap):
+    """(D/(D+2)) <v^4>/<v^2>^2 - 1, velocities relative to the centre of mass."""
+    v = snap.velocities - snap.velocities.mean(axis=0)
+    D = v.shape[1]
+    v2 = np.sum(v * v, axis=1)
+    return D / (D + 2) * np.mean(v2 * v2) / np.mean(v2) ** 2 - 1.0
+
+
+def van_noije_ernst_a2(D, r):
+    return 16 * (1 - r) * (1 - 2 * r * r) / (9 + 24 * D - r * (41 - 8 * D) + 30 * r * r * (1 - r))
+
+
+# ------------------------------------------------------------------ contracts --
+def test_registered_and_the_time_scale_is_the_theorys():
+    assert ENGINES["dsmc"] is DSMCEngine
+    for D in (2, 3):
+        for rho in (0.0, 0.0021, 0.01, 0.1, 0.25, 0.4):
+            assert time_scale(D, rho) == theory.time_scale(D, rho)
+            assert contact_g(D, rho) == theory.contact_g(D, rho)
+
+
+def test_the_t_c_model_is_refused_in_one_line(tmp_path):
+    with pytest.raises(SceneError, match="contact_time"):
+        DSMCEngine(scene(contact_time=1e-3))
+    p = subprocess.run([sys.executable, "-m", "roughgas", "run", "--engine", "dsmc", "--out",
+                        str(tmp_path / "o"), "--quiet", "--set", "contact_time=1e-3", "--set", "particles=50"],
+                       capture_output=True, text=True)
+    assert p.returncode == 2, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("roughgas: error: contact_time"), p.stderr
+
+
+def test_quench_and_state_layout():
+    sc = scene(dim=3, N=300, equilibration=3.0)
+    e = started(sc)
+    s = e.snapshot()
+    assert e.time == 0.0 and e.collisions == 0
+    assert e.counters()["equilibration_collisions"] == round(3.0 * 300 / 2)
+    T = np.sum(s.velocities ** 2) / (300 * 3)
+    assert abs(T - 1.0) < 1e-14 and np.all(s.spins == 0.0)
+    # positions are placeholders: distinct lattice sites inside the box
+    assert s.positions.shape == (300, 3) and np.all((s.positions >= 0) & (s.positions < s.box))
+    assert len(np.unique(s.positions, axis=0)) == 300
+    assert e.state_nbytes() == 300 * (24 + 24 + 8) + 8 * (1 + 5 + 6 + 7)
+
+
+def test_random_numbers_uniform_indices_and_the_flux_weighted_normal():
+    """Lemire's indices are uniform (chi-square at 5 sigma); the normals approach (g.n < 0),
+    are unit vectors, and have the flux weight: E|ghat.n| = pi/4 (2D, density cos/2 on
+    (-pi/2, pi/2)), 2/3 (3D, density 2 mu on (0, 1)), and isotropic tangential parts."""
+    rng = K.seed_state(7)
+    n = 37
+    out = np.zeros(370_000, np.int64)
+    K.sample_indices(rng, n, K.lemire_threshold(n), out)
+    counts = np.bincount(out, minlength=n)
+    chi2 = np.sum((counts - 10_000) ** 2 / 10_000)
+    assert out.min() == 0 and out.max() == n - 1
+    assert abs(chi2 - (n - 1)) < 5 * math.sqrt(2 * (n - 1))
+    M = 200_000
+    for D, mean_mu in ((2, math.pi / 4), (3, 2 / 3)):
+        g = np.array([0.3, -1.1, 0.7][:D])
+        nn = np.zeros((M, D))
+        K.sample_normals(rng, g, nn)
+        mu = -(nn @ g) / np.linalg.norm(g)
+        assert np.all(mu >= 0.0)
+        assert np.max(np.abs(np.linalg.norm(nn, axis=1) - 1.0)) < 4 * EPS
+        sd = math.sqrt(np.var(mu) / M)
+        assert abs(mu.mean() - mean_mu) < 5 * sd
+        assert abs(np.mean(mu * mu) - (2 / 3 if D == 2 else 0.5)) < 5 * math.sqrt(np.var(mu * mu) / M)
+        # the tangential part has mean zero
+        t = nn + mu[:, None] * g / np.linalg.norm(g)
+        assert np.all(np.abs(t.mean(axis=0)) < 5 * t.std(axis=0) / math.sqrt(M) + 1e-12)
+
+
+# ------------------------------------------------------------------ conservation --
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("r,beta", [(1.0, -1.0), (1.0, 1.0), (0.8, 0.3)])
+def test_momentum_and_elastic_energy_collision_by_collision(dim, r, beta):
+    """In every collision of the pair (i, j), in exact rational arithmetic on the stored doubles:
+    momentum changes only by the rounding of v1 - d and v2 + d, at most eps/2 (|v1'| + |v2'|)
+    per component; for r = 1 with beta = -1 or 1 the pair's energy changes by at most
+    32 eps times its energy (a generous bound of the rounding of the rule's ~20 operations),
+    and the total energy over the whole run by the sum of those bounds.  For r < 1 the pair's
+    energy falls."""
+    from fractions import Fraction as F
+    N = 40
+    e = started(scene(dim=dim, N=N, r=r, beta=beta, equilibration=1.0))
+    I = F(moment_of_inertia(e.scene.q))
+    elastic = r == 1.0 and abs(beta) == 1.0
+
+    def pair(sn, i, j):
+        v = [[F(x) for x in sn.velocities[k]] for k in (i, j)]
+        E = sum(x * x for x in v[0] + v[1]) / 2
+        if sn.spins is not None:
+            E += I * sum(F(x) ** 2 for k in (i, j) for x in sn.spins[k]) / 2
+        return v, E
+
+    def total(sn):
+        E = sum(F(x) ** 2 for x in sn.velocities.ravel()) / 2
+        if sn.spins is not None:
+            E += I * sum(F(x) ** 2 for x in sn.spins.ravel()) / 2
+        return E
+
+    E_start, budget = total(e.snapshot()), F(0)
+    for k in range(1, 801):
+        i, j = (int(x) for x in e.state.ints[3:5])
+        (v1, v2), E0 = pair(e.snapshot(), i, j)
+        assert e.advance(math.inf, k) == 1
+        (w1, w2), E1 = pair(e.snapshot(), i, j)
+        bound = F(EPS) / 2 * (max(abs(x) for x in w1) + max(abs(x) for x in w2))
+        for d in range(dim):
+            assert abs(w1[d] + w2[d] - v1[d] - v2[d]) <= bound, (k, d)
+        if elastic:
+            assert abs(E1 - E0) <= 32 * F(EPS) * E0, (k, float(E1 - E0))
+            budget += 32 * F(EPS) * E0
+        else:
+            assert E1 <= E0 * (1 + 32 * F(EPS)), k
+    if elastic:
+        assert abs(total(e.snapshot()) - E_start) <= budget
+
+
+# ------------------------------------------------------------------ collision frequency --
+@pytest.mark.parametrize("dim,rho", [(2, 0.01), (2, 0.25), (3, 0.0021), (3, 0.25)])
+def test_collision_frequency_is_enskogs_for_elastic_smooth_gases(dim, rho):
+    """2 n / (N t) = nu_E = G T^(1/2)/2 with T = 1 constant.  The collision times are the
+    arrival times of a point process whose rate sum_pairs k c_D |g_ij| fluctuates by O(N^-1/2)
+    about its mean and decorrelates within a collision per particle, so the relative standard
+    error of the rate from n collisions is (1 + O(1)/N)/sqrt(n); the mean for the N-particle
+    microcanonical distribution differs from the Maxwellian one by O(1/N).  Tolerance:
+    5/sqrt(n) + 2/N."""
+    N, n = 4000, 2_000_000
+    e = started(scene(dim=dim, N=N, rho=rho, r=1.0, beta=-1.0, equilibration=5.0))
+    e.advance(math.inf, n)
+    rate = 2.0 * e.collisions / (N * e.time)
+    nu = 0.5 * theory.time_scale(dim, rho)
+    assert abs(rate / nu - 1.0) < 5.0 / math.sqrt(n) + 2.0 / N, rate / nu
+    T = np.sum(e.snapshot().velocities ** 2) / (N * dim)
+    assert abs(T - 1.0) < 1e-10
+
+
+# ------------------------------------------------------------------ reproducibility --
+def test_same_seed_same_energies_other_seed_other_energies():
+    sc = scene(dim=2, N=300, stop={"collisions_per_particle": 20.0, "temperature": 1e-300},
+               observables=["kurtosis"])
+    a = Runner(sc, engine="dsmc").run().energies_csv()
+    b = Runner(sc, engine="dsmc").run().energies_csv()
+    c = Runner(scene_from_dict({**sc.to_dict(), "seed": 2}), engine="dsmc").run().energies_csv()
+    assert a == b and a != c
+    assert len(a.splitlines()) > 10
+
+
+@pytest.mark.parametrize("dim,beta", [(2, 0.3), (3, 0.0), (3, -1.0)])
+def test_a_state_restored_into_a_fresh_engine_continues_bit_for_bit(dim, beta):
+    rng = np.random.default_rng(dim * 10 + int(beta))
+    sc = scene(dim=dim, N=150, r=0.7, beta=beta)
+    end = 20_000   # past several majorant refreshes and rescalings (r = 0.7 cools fast)
+    a = started(sc)
+    cut = int(rng.integers(1, end))
+    a.advance(math.inf, cut)
+    b = DSMCEngine(sc)
+    b.restore(state_from_arrays(b.state, copy.deepcopy(state_to_arrays(a.state))))
+    # go on in different chunkings, with a time boundary on the way
+    t_mid = a.time * 1.5
+    a.advance(t_mid, end)
+    for k in range(cut, end, 997):
+        b.advance(t_mid, k)
+    b.advance(t_mid, end)
+    assert a.time == b.time
+    a.advance(math.inf, end)
+    b.advance(math.inf, end)
+    assert a.collisions == b.collisions == end and a.time == b.time
+    sa, sb = state_to_arrays(a.state), state_to_arrays(b.state)
+    for k in sa:
+        np.testing.assert_array_equal(sa[k], sb[k], err_msg=k)
+    assert a.exponent < -2   # the run went through exact rescalings
+
+
+def test_runner_interrupted_and_resumed_writes_the_same_energies(tmp_path, monkeypatch):
+    sc = scene(dim=3, N=200, stop={"collisions_per_particle": 40.0, "temperature": 1e-300},
+               observables=["kurtosis"])
+    whole = Runner(sc, engine="dsmc").run()
+    monkeypatch.setenv("ROUGHGAS_INTERRUPT_AFTER", "1700")
+    with pytest.raises(Interrupted):
+        Runner(sc, tmp_path, checkpoint_every=3.3, engine="dsmc").run()
+    monkeypatch.delenv("ROUGHGAS_INTERRUPT_AFTER")
+    ck = load_checkpoint(tmp_path)
+    assert ck["engine"] == "dsmc"
+    resumed = Runner(ck["scene"], tmp_path, checkpoint_every=3.3, engine="dsmc").run(ck)
+    assert resumed.energies_csv() == whole.energies_csv()
+
+
+def test_cli_run_writes_the_columns(tmp_path):
+    out = tmp_path / "o"
+    rc = main(["run", "--engine", "dsmc", "--quiet", "--out", str(out), "--set", "particles=500",
+               "--set", "stop.temperature=0.1", "--set", "equilibration=2",
+               "--set", 'observables=["kurtosis"]'])
+    assert rc == 0
+    head = (out / "energies.csv").read_text().splitlines()[0]
+    assert head.split(",")[-1] == "kurtosis"
+
+
+# ------------------------------------------------------------------ the Gaussian theory --
+def test_smooth_elastic_gas_stays_maxwellian():
+    """r = 1, beta = -1: the Gaussian theory is exact, T stays 1 (to round-off), R = 0, and
+    a20 of an equilibrium gas is 0 within its standard error: for a Maxwellian in D dimensions
+    the estimator from N independent velocities has variance 8/(D(D+2)) / N to leading order
+    (the delta method on <v^4>/<v^2>^2); 5 sigma on each of M snapshots."""
+    N, D = 4000, 3
+    e = started(scene(dim=D, N=N, r=1.0, beta=-1.0, equilibration=5.0))
+    sd = math.sqrt(8.0 / (D * (D + 2)) / N)
+    for k in range(1, 11):
+        e.advance(math.inf, k * 5 * N)
+        s = e.snapshot()
+        assert abs(np.sum(s.velocities ** 2) / (N * D) - 1.0) < 1e-11
+        assert s.spins is None
+        assert abs(a20(s)) < 5 * sd
+
+
+def hcs_a20(D, r, N, per_particle, skip):
+    """The time average of a20 in the homogeneous cooling state of a smooth gas, and its
+    standard error from batch means (snapshots every 2 collisions per particle, batches of 10
+    snapshots, far longer than the relaxation time of a20 of about 1-2 collisions per particle)."""
+    e = started(scene(dim=D, N=N, r=r, beta=-1.0, equilibration=2.0))
+    vals = []
+    k = 0
+    while k < per_particle:
+        k += 2
+        e.advance(math.inf, k * N // 2)
+        if k > skip:
+            vals.append(a20(e.snapshot()))
+    vals = np.array(vals)
+    batches = vals[: len(vals) // 10 * 10].reshape(-1, 10).mean(axis=1)
+    return vals.mean(), batches.std(ddof=1) / math.sqrt(len(batches))
+
+
+# The accuracy of van Noije & Ernst's first Sonine a2 (Granular Matter 1, 57 (1998)) against
+# DSMC of the Enskog-Boltzmann equation: Brilliantov & Poeschel, PRE 61, 2809 (2000) and EPL 74,
+# 424 (2006) (cond-mat/0511483) find it in good agreement with simulations for small
+# inelasticity, the next Sonine coefficient a3 being of the same order as a2; Santos &
+# Montanero, Granular Matter 11, 157 (2009) (arXiv:0812.3022) review the DSMC values and
+# improved estimates.  I could not read their tables in this session; at r = 0.9 (|a2| ~ 0.015
+# in 3D, 0.027 in 2D) I take 15 % of |a2| as the accuracy of the first Sonine value, which
+# covers the a3-type corrections these papers describe as small at weak dissipation.
+SONINE_ACCURACY = 0.15
+
+
+@pytest.mark.parametrize("D", [2, 3])
+def test_late_time_a20_of_smooth_inelastic_gas_is_van_noije_ernsts_a2(D):
+    """Tolerance: SONINE_ACCURACY |a2| combined with 4 standard errors of the DSMC mean."""
+    r = 0.9
+    mean, se = hcs_a20(D, r, N=4000, per_particle=400, skip=20)
+    a2 = van_noije_ernst_a2(D, r)
+    tol = math.hypot(SONINE_ACCURACY * abs(a2), 4 * se)
+    assert abs(mean - a2) < tol, (mean, se, a2)
+    assert se < 0.2 * abs(a2)   # the test can resolve a2 at all
+
+
+# ------------------------------------------------------------------ validation (long) --
+@pytest.mark.validation
+@pytest.mark.parametrize("D", [2, 3])
+def test_validation_a20_precise(D):
+    r = 0.9
+    mean, se = hcs_a20(D, r, N=20000, per_particle=2000, skip=20)
+    a2 = van_noije_ernst_a2(D, r)
+    print(f"D={D} r={r}: DSMC a20 = {mean:.5f} +- {se:.5f}, first Sonine a2 = {a2:.5f}")
+    assert abs(mean - a2) < math.hypot(SONINE_ACCURACY * abs(a2), 4 * se)
+
+
+@pytest.mark.validation
+@pytest.mark.parametrize("D,beta", [(2, 0.0), (3, 0.0), (2, 0.5), (3, -0.5)])
+def test_validation_rough_T_R_against_the_gaussian_theory(D, beta):
+    """DSMC T(tau), R(tau) of rough particles against Eqs. (15)/(21): the deviation is the
+    non-Gaussian part; printed, and bounded by 5 % here (what the ensemble showed; see report)."""
+    N, r = 20000, 0.9
+    sc = scene(dim=D, N=N, r=r, beta=beta, equilibration=2.0,
+               stop={"collisions_per_particle": 300.0, "temperature": 1e-300},
+               sampling={"first": 0.01, "per_decade": 5})
+    df = Runner(sc, engine="dsmc").run().samples
+    df = df[df.tau > 0.1]
+    th = theory.solve(D, r, beta, df.tau.to_numpy(), solver="exact", q=sc.q)
+    dT = df["T"].to_numpy() / th["T"].to_numpy() - 1
+    dR = df["R"].to_numpy() / th["R"].to_numpy() - 1
+    print(f"D={D} beta={beta}: max |T/T_th - 1| = {np.max(np.abs(dT)):.4f}, "
+          f"max |R/R_th - 1| = {np.max(np.abs(dR)):.4f}, at the end {dT[-1]:.4f}, {dR[-1]:.4f}")
+    assert np.max(np.abs(dT)) < 0.05 and np.max(np.abs(dR)) < 0.05
