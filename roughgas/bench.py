@@ -14,7 +14,8 @@ observable (which costs nothing in the event loop, only at the samples).  Timing
 compare ratios measured in one run, and repeat (``--repeat``) to get a median.  A fast case
 times its collisions in CHUNKS pieces and also reports ``collisions_per_second_chunk_median``,
 the median rate of the pieces of all its runs, which a few seconds of interference move less
-than the rate of the whole (not under ``--json``).
+than the rate of the whole (not under ``--json``).  ``--engine dsmc`` without ``--dim`` or
+``--particles`` runs :data:`DSMC_CASES` (same JSON keys).
 """
 from __future__ import annotations
 
@@ -43,6 +44,14 @@ DEFAULT_CASES = [
     ("fast", 2, 10_000, 0.25, 1.0, -1.0, 2_000_000, 0.0, ()),
     ("fast", 2, 100_000, 0.25, 1.0, -1.0, 4_000_000, 0.0, ()),
     ("reference", 3, 500, 0.25, 1.0, -1.0, 20_000, 0.0, ()),
+]
+#: `roughgas bench --engine dsmc`: DSMC, 3D rough (r = 0.9, beta = 0) at N = 10^5, 10^6, 10^7, and
+#: the fast event-driven engine on the same gas at N ~ 10^5 for the cost per collision in one run
+DSMC_CASES = [
+    ("dsmc", 3, 100_000, 0.25, 0.9, 0.0, 20_000_000, 0.0, ()),
+    ("dsmc", 3, 1_000_000, 0.25, 0.9, 0.0, 20_000_000, 0.0, ()),
+    ("dsmc", 3, 10_000_000, 0.25, 0.9, 0.0, 20_000_000, 0.0, ()),
+    ("fast", 3, 97556, 0.25, 0.9, 0.0, 4_000_000, 0.0, ()),
 ]
 #: the timed collisions of a fast case are run in this many pieces
 CHUNKS = 10
@@ -135,7 +144,7 @@ def main(args) -> int:
                   1_000_000 if args.collisions is None else args.collisions,
                   args.contact_time, tuple(args.observables))]
     else:
-        cases = DEFAULT_CASES
+        cases = DSMC_CASES if args.engine == "dsmc" else DEFAULT_CASES
     if args.repeat < 1:
         raise UsageError(f"--repeat must be at least 1, not {args.repeat}")
     for case in cases:
