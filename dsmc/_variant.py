@@ -6,7 +6,7 @@ functions that numba caches on disk.  The algorithm is described in :mod:`roughg
 
 State layout (arrays of :class:`roughgas.dsmc.engine.DSMCState`): v (N, D) velocities and w
 (N, 1 or 3) spins in the scaled unit (physical = stored * 2**ints[EXP]); ints = [collisions,
-collisions since the start, EXP, pending i, pending j]; reals = [time of the last collision,
+collisions since the start, EXP, pending i, pending j, drift removals]; reals = [time of the last collision,
 time of the pending collision, VMAX2 = a bound of max |v - V|^2, V = (VX, VY, VZ) the
 reference velocity of the majorant], all in the scaled unit but the times.
 """
@@ -26,7 +26,7 @@ D = 3 if THREE_D else 2
 collide = COLLISION_FUNCTIONS[LAW][(D, ROT)]
 RADIUS = 0.5
 
-NCOLL, NTOTAL, EXP, PI, PJ = 0, 1, 2, 3, 4
+NCOLL, NTOTAL, EXP, PI, PJ, BOOSTS = 0, 1, 2, 3, 4, 5
 TIME, PEND_T, VMAX2, VREF = 0, 1, 2, 3
 C_COLL = 0
 #: the majorant 2 max|v| is inflated by this factor, so that round-off in |g|^2 can never
@@ -75,6 +75,20 @@ def refresh(v, w, ints, reals):
         for i in range(N):
             c += v[i, d]
         reals[VREF + d] = c / N
+    # the centre-of-mass drift is round-off (the quench leaves zero momentum up to it): once it
+    # exceeds 2^-26 of the largest thermal speed, a Galilean boost removes it (the collision
+    # rule depends on relative velocities only); else relative velocities would lose digits
+    # when the gas has cooled by ~30 decades
+    V2 = 0.0
+    for d in range(D):
+        V2 += reals[VREF + d] * reals[VREF + d]
+    if V2 > 2.0 ** -52 * m2:
+        for i in range(N):
+            for d in range(D):
+                v[i, d] -= reals[VREF + d]
+        for d in range(D):
+            reals[VREF + d] = 0.0
+        ints[BOOSTS] += 1
     r2 = 0.0
     for i in range(N):
         s = 0.0

@@ -43,7 +43,10 @@ state); when the bound of max |v|^2 leaves [1/4, 4) at a recomputation, both are
 a power of two (exact in binary floating point, as is the collision rule under it: it is linear
 in (v, omega)).  Rates and times use the physical u_max = u_max_scaled * 2^EXP (exact), so the
 run does not depend on the rescaling at all, and cooling over hundreds of decades loses
-nothing.  T, R and snapshots are physical.
+nothing.  T, R and snapshots are physical.  The centre-of-mass velocity is zero up to round-off;
+when that round-off drift exceeds 2^-26 of the largest thermal speed (the gas has cooled by
+some 30 decades), a Galilean boost at a recomputation removes it (ints[BOOSTS] counts them),
+so that the relative velocities keep their digits.
 
 Random numbers: SplitMix64 (:mod:`.kernels`) with its state in the state, seeded from the
 scene's seed: the same scene and seed give a bit-identical energies.csv.
@@ -82,7 +85,7 @@ from . import kernels as K
 __all__ = ["DSMCEngine", "DSMCState", "time_scale", "contact_g", "collision_rate_constant",
            "mean_flux_factor"]
 
-NCOLL, NTOTAL, EXP, PI, PJ = 0, 1, 2, 3, 4
+NCOLL, NTOTAL, EXP, PI, PJ, BOOSTS = 0, 1, 2, 3, 4, 5
 TIME, PEND_T, VMAX2, VREF = 0, 1, 2, 3
 
 
@@ -124,7 +127,8 @@ class DSMCState:
     w: np.ndarray         # (N, 1 or 3) spins / 2^EXP with rotation, else (0, 1 or 3)
     count: np.ndarray     # (N,) collisions of each particle since the start
     rng: np.ndarray       # (1,) uint64 SplitMix64 state
-    ints: np.ndarray      # (5,) collisions since the quench, since the start, EXP, pending i, j
+    ints: np.ndarray      # (6,) collisions since the quench, since the start, EXP, pending i, j,
+                          # drift removals
     reals: np.ndarray     # (6,) time of the last collision, of the pending one, bound of
                           # max|v - V|^2, V (3, zero-padded in 2D) the majorant's reference
     counters: np.ndarray  # (len(COUNTERS),) int64
@@ -168,7 +172,7 @@ class DSMCEngine(Engine):
         ns = 1 if D == 2 else 3
         return DSMCState(v=np.zeros((N, D)), w=np.zeros((N if self.effects.rotation else 0, ns)),
                          count=np.zeros(N, np.int64), rng=K.seed_state(self.scene.seed),
-                         ints=np.array([0, 0, 0, -1, -1], np.int64),
+                         ints=np.array([0, 0, 0, -1, -1, 0], np.int64),
                          reals=np.array([0.0, math.inf, 0.0, 0.0, 0.0, 0.0]),
                          counters=np.zeros(7, np.int64))
 
@@ -192,7 +196,7 @@ class DSMCEngine(Engine):
         _, vel = initial_positions_velocities(sc)
         s.v[:] = vel
         s.w[:] = 0.0
-        s.ints[:] = [0, 0, 0, -1, -1]
+        s.ints[:] = [0, 0, 0, -1, -1, 0]
         s.reals[:] = [0.0, math.inf, 0.0, 0.0, 0.0, 0.0]
         c0 = _time.perf_counter()
         self._begin()
@@ -209,7 +213,7 @@ class DSMCEngine(Engine):
         T = sum_squares(v) / (self.N * self.D)
         s.v[:] = v * (1.0 / math.sqrt(T))
         s.w[:] = 0.0
-        s.ints[:] = [0, 0, 0, -1, -1]
+        s.ints[:] = [0, 0, 0, -1, -1, 0]
         s.reals[:] = [0.0, math.inf, 0.0, 0.0, 0.0, 0.0]
         s.count[:] = 0
         s.counters[:] = 0
@@ -222,7 +226,7 @@ class DSMCEngine(Engine):
         s.w[:] = 0.0
         if self.rotating and spin is not None:
             s.w[:] = spin.reshape(s.w.shape)
-        s.ints[:] = [0, 0, 0, -1, -1]
+        s.ints[:] = [0, 0, 0, -1, -1, 0]
         s.reals[:] = [0.0, math.inf, 0.0, 0.0, 0.0, 0.0]
         self._begin()
 

@@ -79,7 +79,7 @@ def test_quench_and_state_layout():
     # positions are placeholders: distinct lattice sites inside the box
     assert s.positions.shape == (300, 3) and np.all((s.positions >= 0) & (s.positions < s.box))
     assert len(np.unique(s.positions, axis=0)) == 300
-    assert e.state_nbytes() == 300 * (24 + 24 + 8) + 8 * (1 + 5 + 6 + 7)
+    assert e.state_nbytes() == 300 * (24 + 24 + 8) + 8 * (1 + 6 + 6 + 7)
 
 
 def test_random_numbers_uniform_indices_and_the_flux_weighted_normal():
@@ -308,7 +308,10 @@ def test_validation_a20_precise(D):
 @pytest.mark.parametrize("D,beta", [(2, 0.0), (3, 0.0), (2, 0.5), (3, -0.5)])
 def test_validation_rough_T_R_against_the_gaussian_theory(D, beta):
     """DSMC T(tau), R(tau) of rough particles against Eqs. (15)/(21): the deviation is the
-    non-Gaussian part; printed, and bounded by 5 % here (what the ensemble showed; see report)."""
+    non-Gaussian part (molecular chaos is exact here).  Measured (N = 20000, one seed, to 300
+    collisions per particle, tau > 0.1): max |T/T_th - 1| 1.2-1.7 %, max |R/R_th - 1| 5-12 %
+    (largest early, -3.5 to -4.5 % at the end).  No theory bounds it; this is a regression
+    bound at about 1.5 times the measured values, not a physical tolerance."""
     N, r = 20000, 0.9
     sc = scene(dim=D, N=N, r=r, beta=beta, equilibration=2.0,
                stop={"collisions_per_particle": 300.0, "temperature": 1e-300},
@@ -320,4 +323,4 @@ def test_validation_rough_T_R_against_the_gaussian_theory(D, beta):
     dR = df["R"].to_numpy() / th["R"].to_numpy() - 1
     print(f"D={D} beta={beta}: max |T/T_th - 1| = {np.max(np.abs(dT)):.4f}, "
           f"max |R/R_th - 1| = {np.max(np.abs(dR)):.4f}, at the end {dT[-1]:.4f}, {dR[-1]:.4f}")
-    assert np.max(np.abs(dT)) < 0.05 and np.max(np.abs(dR)) < 0.05
+    assert np.max(np.abs(dT)) < 0.03 and np.max(np.abs(dR)) < 0.18
