@@ -16,6 +16,7 @@ import pytest
 
 from roughgas.cli import build_parser, estimated_collisions_per_particle, main
 from roughgas.core.scene import Scene, load_scene, scene_from_dict
+from roughgas.engines import ENGINES
 from roughgas.runner import Runner
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -164,7 +165,7 @@ def test_inertia_is_derived_from_the_dimension_wherever_the_scene_is_built(tmp_p
 
 # ---- sweep fields -----------------------------------------------------------------------------
 @pytest.mark.parametrize("line,needle", [
-    ('engine = "gpu"', "'engine' = 'gpu': must be one of fast, reference"),
+    ('engine = "gpu"', "'engine' = 'gpu': must be one of " + ", ".join(ENGINES)),
     ("seeds = 3", 'write "1-3" (seeds 1 to 3) or "3" (seed 3 only)'),
     ("colour = 1", "unknown sweep field 'colour'"),
 ])

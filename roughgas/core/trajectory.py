@@ -104,5 +104,7 @@ class Trajectory:
         write_atomic(out / "energies.csv", self.energies_csv())
         if self.distributions is not None:
             write_atomic(out / "distributions.csv", self.distributions_csv())
-        meta = {**self.metadata, "scene": self.scene.to_dict()}
+        # run.json keeps every field with the value the physics used (inertia included, as
+        # before derived defaults were left out of scene.toml): its readers rely on it
+        meta = {**self.metadata, "scene": self.scene.to_dict(resolved=True)}
         write_atomic(out / "run.json", json.dumps(meta, indent=2, sort_keys=True, default=str) + "\n")
