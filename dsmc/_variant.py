@@ -5,9 +5,10 @@ set into the numba cache folder and imports it, so that each variant consists of
 functions that numba caches on disk.  The algorithm is described in :mod:`roughgas.dsmc.engine`.
 
 State layout (arrays of :class:`roughgas.dsmc.engine.DSMCState`): v (N, D) velocities and w
-(N, 1 or 3) spins in the scaled unit (physical = stored * 2**ints[EXP]); ints = [collisions,
+(N, 1 or 3) spins in the scaled unit (physical = stored * 2**ints[EXP]); sp (N,) float32 bounds
+S_i >= |v_i - V| (scaled); rng = [main SplitMix64 state, candidate counter, candidate key]; ints = [collisions,
 collisions since the start, EXP, pending i, pending j, drift removals]; reals = [time of the last collision,
-time of the pending collision, VMAX2 = a bound of max |v - V|^2, V = (VX, VY, VZ) the
+time of the pending collision, SMAX = max_i S_i, V = (VX, VY, VZ) the
 reference velocity of the majorant], all in the scaled unit but the times.
 """
 import math
@@ -16,8 +17,8 @@ import numpy as np
 from numba import njit
 
 from roughgas.dsmc.kernels import (COLLISION_FUNCTIONS, INF, NO_EVENTS, REACHED_COLLISIONS,
-                                   REACHED_TIME, _JIT, LOW32, S32, lemire_local, normal_2d,
-                                   normal_3d, splitmix, to_mid)
+                                   REACHED_TIME, _JIT, GOLDEN, LOW32, S32, lemire_local, mix,
+                                   normal_2d, normal_3d, prefetch, splitmix, to_mid)
 
 THREE_D = False  # @flag dimension == 3
 ROT = False  # @flag rotation
@@ -27,20 +28,26 @@ collide = COLLISION_FUNCTIONS[LAW][(D, ROT)]
 RADIUS = 0.5
 
 NCOLL, NTOTAL, EXP, PI, PJ, BOOSTS = 0, 1, 2, 3, 4, 5
-TIME, PEND_T, VMAX2, VREF = 0, 1, 2, 3
+TIME, PEND_T, SMAX, VREF = 0, 1, 2, 3
+RNG_MAIN, RNG_COUNT, RNG_KEY = 0, 1, 2
 C_COLL = 0
-#: the majorant 2 max|v| is inflated by this factor, so that round-off in |g|^2 can never
-#: make it smaller than a relative speed
-SAFETY = 1.0 + 2.0 ** -40
+#: the stored speed bound S_i = float32(|v_i - V| (1 + 2^-20) + 2^-100) >= |v_i - V|: the
+#: factor covers the round-off of |v_i - V| (a few 2^-53) and of the float32 rounding (2^-24),
+#: the term speeds too small for a normal float32
+SAFETY = 1.0 + 2.0 ** -20
+FLOOR = 2.0 ** -100
+#: the candidates' memory is prefetched this many candidates ahead
+AHEAD = np.uint64(8)
+TWO_GOLDEN = np.uint64((2 * 0x9E3779B97F4A7C15) % 2 ** 64)
 #: the running product of uniforms is turned into a logarithm below this (no underflow)
 TINY = 2.0 ** -900
 
 
 @njit(**_JIT)
-def refresh(v, w, ints, reals):
+def refresh(v, w, sp, ints, reals):
     """The exact rescaling by a power of two (x4 in |v|^2 per step) that brings max |v|^2 into
     [1/4, 4) (velocities, spins times 2^m, EXP minus m); then the reference velocity V = the
-    mean velocity and the exact bound max |v - V|^2 of the majorant.  Any fixed V gives a true
+    mean velocity, the stored speed bounds S_i >= |v_i - V| and their maximum.  Any fixed V gives a true
     bound, |v_i - v_j| <= |v_i - V| + |v_j - V|; the mean keeps it tight when the gas has
     cooled so far that the centre-of-mass drift left by round-off is not small against the
     thermal speeds."""
@@ -89,25 +96,39 @@ def refresh(v, w, ints, reals):
         for d in range(D):
             reals[VREF + d] = 0.0
         ints[BOOSTS] += 1
-    r2 = 0.0
+    smax = 0.0
     for i in range(N):
         s = 0.0
         for d in range(D):
             x = v[i, d] - reals[VREF + d]
             s += x * x
-        if s > r2:
-            r2 = s
-    reals[VMAX2] = r2
+        b = speed_bound(s)
+        sp[i] = b
+        if b > smax:
+            smax = b
+    reals[SMAX] = smax
 
 
 @njit(**_JIT)
-def schedule(v, rng, ints, reals, lam0, thr_n, thr_n1):
+def speed_bound(s2):
+    """The float32 S >= sqrt(s2) stored for a particle with |v - V|^2 = s2 (see SAFETY)."""
+    return np.float32(math.sqrt(s2) * SAFETY + FLOOR)
+
+
+@njit(**_JIT)
+def schedule(v, w, sp, count, rng, ints, reals, lam0, thr_n, thr_n1):
     """The next accepted candidate after the collision at reals[TIME]: candidates at total rate
-    Lambda = lam0 * u_max (u_max = 2 max|v - V|, physical), a uniform ordered pair i != j each,
-    accepted with probability |v_i - v_j| / u_max.  The waiting time to the accepted one is the
-    sum of one Exp(1) per candidate over Lambda, computed as -log of the product of uniforms."""
+    Lambda = lam0 * u_max (u_max = 2 max_k S_k, physical), a uniform ordered pair i != j each,
+    accepted with probability |v_i - v_j| / u_max in two stages: first with probability
+    (S_i + S_j) / u_max (the small float32 array of speed bounds only), then with probability
+    |v_i - v_j| / (S_i + S_j) (S_i + S_j >= |v_i - V| + |v_j - V| >= |g|): the product is
+    the one probability.  Candidate c is a function of the counter c and the key only (its
+    pair from output 2c + 1, its first uniform from output 2c + 2 of the key's stream); its
+    memory (S, v) is prefetched AHEAD candidates before, (w, count) when it passes the first stage.  The waiting time to the accepted one is the
+    sum of one Exp(1) per candidate over Lambda, computed as -log of the product of uniforms
+    of the main stream."""
     N = v.shape[0]
-    umax = 2.0 * math.sqrt(reals[VMAX2]) * SAFETY
+    umax = 2.0 * reals[SMAX]
     lam = lam0 * math.ldexp(umax, ints[EXP])
     if not (lam > 0.0) or not math.isfinite(lam):
         reals[PEND_T] = INF
@@ -120,30 +141,55 @@ def schedule(v, rng, ints, reals, lam0, thr_n, thr_n1):
     n1 = np.uint64(N - 1)
     tn = np.uint64(thr_n)
     tn1 = np.uint64(thr_n1)
-    st = rng[0]             # the generator's state in a register for the loop
+    st = rng[RNG_MAIN]          # the generators' states in registers for the loop
+    c = rng[RNG_COUNT]
+    key = rng[RNG_KEY]
     while True:
-        # i from the high, j from the low 32 bits of one output (Lemire: exactly uniform)
-        st, z = splitmix(st)
+        # the candidate AHEAD steps on: its pair (up to Lemire's rare redraws), prefetched
+        za = mix(key + (c + AHEAD) * TWO_GOLDEN + GOLDEN)
+        ia = np.int64(((za >> S32) * n) >> S32)
+        ja = np.int64(((za & LOW32) * n1) >> S32)
+        if ja >= ia:
+            ja += 1
+        prefetch(sp, ia)
+        prefetch(sp, ja)
+        prefetch(v, ia)
+        prefetch(v, ja)
+        # candidate c: i from the high, j from the low 32 bits of one output (Lemire: exactly
+        # uniform; a redraw takes the main stream)
+        base = key + c * TWO_GOLDEN
+        z = mix(base + GOLDEN)
         st, i = lemire_local(z >> S32, n, tn, st)
         st, j = lemire_local(z & LOW32, n1, tn1, st)
         if j >= i:
             j += 1
+        u1 = to_mid(mix(base + TWO_GOLDEN)) * umax
+        c += np.uint64(1)
         st, z = splitmix(st)
         prod *= to_mid(z)
         if prod < TINY:
             acc -= math.log(prod)
             prod = 1.0
-        st, z = splitmix(st)
-        u = to_mid(z) * umax
-        gx = v[i, 0] - v[j, 0]
-        gy = v[i, 1] - v[j, 1]
-        g2 = gx * gx + gy * gy
-        if THREE_D:
-            gz = v[i, 2] - v[j, 2]
-            g2 += gz * gz
-        if u * u < g2:
-            break
-    rng[0] = st
+        sij = np.float64(sp[i]) + np.float64(sp[j])
+        if u1 < sij:
+            # likely (70 %) to be accepted: the rest of the pair's memory
+            prefetch(count, i)
+            prefetch(count, j)
+            if ROT:
+                prefetch(w, i)
+                prefetch(w, j)
+            st, z = splitmix(st)
+            u = to_mid(z) * sij
+            gx = v[i, 0] - v[j, 0]
+            gy = v[i, 1] - v[j, 1]
+            g2 = gx * gx + gy * gy
+            if THREE_D:
+                gz = v[i, 2] - v[j, 2]
+                g2 += gz * gz
+            if u * u < g2:
+                break
+    rng[RNG_MAIN] = st
+    rng[RNG_COUNT] = c
     acc -= math.log(prod)
     reals[PEND_T] = reals[TIME] + acc / lam
     ints[PI] = i
@@ -151,7 +197,7 @@ def schedule(v, rng, ints, reals, lam0, thr_n, thr_n1):
 
 
 @njit(**_JIT)
-def run(t_limit, max_coll, v, w, count, rng, ints, reals, counters, coef, lam0, period,
+def run(t_limit, max_coll, v, w, sp, count, rng, ints, reals, counters, coef, lam0, period,
         thr_n, thr_n1):
     """Carry out the pending collisions with time < t_limit until ints[NCOLL] reaches
     max_coll; returns the status of the engine interface."""
@@ -200,11 +246,16 @@ def run(t_limit, max_coll, v, w, count, rng, ints, reals, counters, coef, lam0, 
             v[j, 0], v[j, 1] = o[2], o[3]
             s1 = (o[0] - rx) ** 2 + (o[1] - ry) ** 2
             s2 = (o[2] - rx) ** 2 + (o[3] - ry) ** 2
-        # a collision can raise one speed: the majorant follows at once
-        if s1 > reals[VMAX2]:
-            reals[VMAX2] = s1
-        if s2 > reals[VMAX2]:
-            reals[VMAX2] = s2
+        # the speed bounds of the pair; a collision can raise one speed: the majorant
+        # follows at once
+        b1 = speed_bound(s1)
+        b2 = speed_bound(s2)
+        sp[i] = b1
+        sp[j] = b2
+        if b1 > reals[SMAX]:
+            reals[SMAX] = b1
+        if b2 > reals[SMAX]:
+            reals[SMAX] = b2
         reals[TIME] = t
         ints[NCOLL] += 1
         ints[NTOTAL] += 1
@@ -212,10 +263,10 @@ def run(t_limit, max_coll, v, w, count, rng, ints, reals, counters, coef, lam0, 
         count[i] += 1
         count[j] += 1
         if ints[NTOTAL] % period == 0:
-            refresh(v, w, ints, reals)
+            refresh(v, w, sp, ints, reals)
             rx = reals[VREF]
             ry = reals[VREF + 1]
             rz = reals[VREF + 2]
-        schedule(v, rng, ints, reals, lam0, thr_n, thr_n1)
+        schedule(v, w, sp, count, rng, ints, reals, lam0, thr_n, thr_n1)
         if ints[NCOLL] >= max_coll:
             return REACHED_COLLISIONS

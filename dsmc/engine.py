@@ -15,11 +15,18 @@ directly, :mod:`.kernels`), so (v_i - v_j).n < 0: the pair approaches in the phy
 convention (n from particle 2 to particle 1), which matters since the rough rule is not
 symmetric under n -> -n.  Simulated with a majorant (thinning): candidates at the total rate
 Lambda = [N (N - 1)/2] k c_D u_max, a uniform ordered pair each, accepted with probability
-|g| / u_max, where u_max = 2 max_i |v_i - V| (times 1 + 2^-40 against round-off) >=
-|v_i - V| + |v_j - V| >= |g| is a true bound for any fixed V (the mean velocity at the last
-recomputation: it keeps the bound tight when the round-off drift of the centre of mass is no
-longer small against the thermal speeds); after each collision it is raised to the new speeds at once (a
-collision can increase one speed), and every ``period`` collisions it is recomputed exactly.
+|g| / u_max.  Each particle stores S_i, a float32 upper bound of |v_i - V| (|v_i - V| (1 + 2^-20)
++ 2^-100 rounded: the factor exceeds every round-off, the term keeps tiny speeds normal), and
+u_max = 2 max_i S_i >= S_i + S_j >= |v_i - V| + |v_j - V| >= |g| is a true bound for any fixed
+V (the mean velocity at the last recomputation: it keeps the bound tight when the round-off
+drift of the centre of mass is no longer small against the thermal speeds).  The acceptance is
+done in two stages, first with probability (S_i + S_j) / u_max (reading the small array S only),
+then with probability |g| / (S_i + S_j): the product is |g| / u_max, the same process exactly.
+After each collision S_i, S_j and u_max follow the new speeds at once (a collision can increase
+one speed), and every ``period`` collisions all are recomputed exactly.  The candidates are
+drawn from a counter-based stream (candidate c from the outputs 2c + 1, 2c + 2 of a SplitMix64
+stream with its own key), independent of the state, so the loop prefetches the memory of the
+candidate some steps ahead (a cache hint: it changes no number).
 Rejections change nothing, so the state holds only the next *accepted* candidate (pair and
 time, the waiting time being the sum of one Exp(1)/Lambda per candidate); a call of
 ``advance(t_limit, ...)`` carries out the pending collisions with time < t_limit, so chunk
@@ -48,8 +55,8 @@ when that round-off drift exceeds 2^-26 of the largest thermal speed (the gas ha
 some 30 decades), a Galilean boost at a recomputation removes it (ints[BOOSTS] counts them),
 so that the relative velocities keep their digits.
 
-Random numbers: SplitMix64 (:mod:`.kernels`) with its state in the state, seeded from the
-scene's seed: the same scene and seed give a bit-identical energies.csv.
+Random numbers: SplitMix64 (:mod:`.kernels`), a main stream and the candidates' counter and
+key in the state, seeded from the scene's seed: the same scene and seed give a bit-identical energies.csv.
 
 The run: the initial velocities of :func:`roughgas.core.initial.initial_positions_velocities`
 (its positions are not used), ``scene.equilibration`` collisions per particle with the elastic
@@ -63,8 +70,8 @@ check on resume passes); they do not move and mean nothing.  The t_c model (it n
 since a particle's last collision with its neighbours in space; refused with a SceneError) and
 inelastic collapse (a clustering in space; with molecular chaos it cannot occur) do not exist.
 
-Memory: state bytes per particle = 8 D (velocities) + 8 (2D - 3) with rotation (spins) + 8
-(collision counts): 56 in 3D rough, 24 in 2D smooth; the placeholder positions, made once on
+Memory: state bytes per particle = 8 D (velocities) + 8 (2D - 3) with rotation (spins) + 4
+(speed bounds) + 8 (collision counts): 60 in 3D rough, 28 in 2D smooth; the placeholder positions, made once on
 the first snapshot, add 8 D.
 """
 from __future__ import annotations
@@ -86,7 +93,7 @@ __all__ = ["DSMCEngine", "DSMCState", "time_scale", "contact_g", "collision_rate
            "mean_flux_factor"]
 
 NCOLL, NTOTAL, EXP, PI, PJ, BOOSTS = 0, 1, 2, 3, 4, 5
-TIME, PEND_T, VMAX2, VREF = 0, 1, 2, 3
+TIME, PEND_T, SMAX, VREF = 0, 1, 2, 3
 
 
 def contact_g(dim: int, volume_fraction: float) -> float:
@@ -125,12 +132,13 @@ class DSMCState:
     :mod:`._variant`."""
     v: np.ndarray         # (N, D) velocities / 2^EXP
     w: np.ndarray         # (N, 1 or 3) spins / 2^EXP with rotation, else (0, 1 or 3)
+    sp: np.ndarray        # (N,) float32 bounds S_i >= |v_i - V| / 2^EXP of the majorant
     count: np.ndarray     # (N,) collisions of each particle since the start
-    rng: np.ndarray       # (1,) uint64 SplitMix64 state
+    rng: np.ndarray       # (3,) uint64: SplitMix64 state, candidate counter, candidate key
     ints: np.ndarray      # (6,) collisions since the quench, since the start, EXP, pending i, j,
                           # drift removals
-    reals: np.ndarray     # (6,) time of the last collision, of the pending one, bound of
-                          # max|v - V|^2, V (3, zero-padded in 2D) the majorant's reference
+    reals: np.ndarray     # (6,) time of the last collision, of the pending one, max_i S_i,
+                          # V (3, zero-padded in 2D) the majorant's reference
     counters: np.ndarray  # (len(COUNTERS),) int64
 
 
@@ -171,6 +179,7 @@ class DSMCEngine(Engine):
         D, N = self.D, self.N
         ns = 1 if D == 2 else 3
         return DSMCState(v=np.zeros((N, D)), w=np.zeros((N if self.effects.rotation else 0, ns)),
+                         sp=np.zeros(N, np.float32),
                          count=np.zeros(N, np.int64), rng=K.seed_state(self.scene.seed),
                          ints=np.array([0, 0, 0, -1, -1, 0], np.int64),
                          reals=np.array([0.0, math.inf, 0.0, 0.0, 0.0, 0.0]),
@@ -178,14 +187,14 @@ class DSMCEngine(Engine):
 
     def _run(self, t_limit, max_coll, coef) -> int:
         s = self.state
-        return self.kern.run(float(t_limit), int(max_coll), s.v, s.w, s.count, s.rng, s.ints,
+        return self.kern.run(float(t_limit), int(max_coll), s.v, s.w, s.sp, s.count, s.rng, s.ints,
                              s.reals, s.counters, coef, self.lam0, self.period, self.thr_n, self.thr_n1)
 
     def _begin(self):
         """Exact majorant and scale, then the first pending collision after reals[TIME]."""
         s = self.state
-        self.kern.refresh(s.v, s.w, s.ints, s.reals)
-        self.kern.schedule(s.v, s.rng, s.ints, s.reals, self.lam0, self.thr_n, self.thr_n1)
+        self.kern.refresh(s.v, s.w, s.sp, s.ints, s.reals)
+        self.kern.schedule(s.v, s.w, s.sp, s.count, s.rng, s.ints, s.reals, self.lam0, self.thr_n, self.thr_n1)
 
     # ---- the engine interface -----------------------------------------------------------------
     def _advance(self, t_limit: float, max_collisions: int) -> int:

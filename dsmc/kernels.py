@@ -32,6 +32,9 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
+from llvmlite import ir
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 from ..core.collision import LAWS
 from ..core.engine import Status
@@ -74,6 +77,39 @@ def splitmix(s):
     z = (s ^ (s >> S30)) * M1
     z = (z ^ (z >> S27)) * M2
     return s, z ^ (z >> S31)
+
+
+@jit(inline="always")
+def mix(s):
+    """The SplitMix64 output function: the output of the generator whose state is s (so the
+    k-th output of the stream with start state s0 is mix(s0 + k GOLDEN), a counter-based draw)."""
+    z = (s ^ (s >> S30)) * M1
+    z = (z ^ (z >> S27)) * M2
+    return z ^ (z >> S31)
+
+
+@intrinsic
+def prefetch(typingctx, arr, idx):
+    """A hint to the processor to bring the cache line of arr[idx] (1D) or arr[idx, 0] (2D)
+    into the cache (LLVM's llvm.prefetch, read, high locality): no effect on any value, only
+    on when memory is read.  The DSMC loop issues it for the candidates some steps ahead."""
+    if not isinstance(arr, types.Array) or not isinstance(idx, types.Integer):
+        return None
+    sig = types.void(arr, idx)
+
+    def codegen(context, builder, signature, args):
+        aryty = signature.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        index = context.cast(builder, args[1], signature.args[1], types.intp)
+        indices = [index] + [context.get_constant(types.intp, 0)] * (aryty.ndim - 1)
+        ptr = cgutils.get_item_pointer(context, builder, aryty, ary, indices, wraparound=False)
+        i32 = ir.IntType(32)
+        vptr = builder.bitcast(ptr, ir.IntType(8).as_pointer())
+        fnty = ir.FunctionType(ir.VoidType(), [vptr.type, i32, i32, i32])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")
+        builder.call(fn, [vptr, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
+        return context.get_dummy_value()
+    return sig, codegen
 
 
 @jit(inline="always")
@@ -174,11 +210,24 @@ def sample_indices(rng, n, threshold, out):
         out[k] = uniform_index(rng, n, threshold)
 
 
+def _mix_py(s: int) -> int:
+    M = (1 << 64) - 1
+    z = ((s ^ (s >> 30)) * 0xBF58476D1CE4E5B9) & M
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & M
+    return z ^ (z >> 31)
+
+
 def seed_state(seed: int) -> np.ndarray:
-    """The generator's state for a scene seed: SplitMix64 seeded with a hash of the seed and a
-    stream tag, so that the DSMC stream differs from the numpy PCG64 one of the initial state."""
+    """The generators' state for a scene seed: [SplitMix64 state of the main stream (normals,
+    waiting times, second acceptance tests, Lemire redraws), candidate counter c (0), key of
+    the candidate stream].  The main stream is seeded with a hash of the seed and a stream tag,
+    so that it differs from the numpy PCG64 one of the initial state; the key is a hash of that
+    state with another tag.  Candidate c uses the outputs 2c + 1 and 2c + 2 of the SplitMix64
+    stream started at the key (a counter-based draw: mix(key + k GOLDEN)), so the candidates
+    are known ahead of time (their memory can be prefetched) and depend on nothing else."""
     x = (int(seed) * 0x2545F4914F6CDD1D + 0xD5A61266F0C9392C) % (1 << 64)
-    return np.array([x], dtype=np.uint64)
+    key = _mix_py((x ^ 0x6A09E667F3BCC908) % (1 << 64))
+    return np.array([x, 0, key], dtype=np.uint64)
 
 
 # ------------------------------------------------------------------------ variants --

@@ -79,7 +79,7 @@ def test_quench_and_state_layout():
     # positions are placeholders: distinct lattice sites inside the box
     assert s.positions.shape == (300, 3) and np.all((s.positions >= 0) & (s.positions < s.box))
     assert len(np.unique(s.positions, axis=0)) == 300
-    assert e.state_nbytes() == 300 * (24 + 24 + 8) + 8 * (1 + 6 + 6 + 7)
+    assert e.state_nbytes() == 300 * (24 + 24 + 4 + 8) + 8 * (3 + 6 + 6 + 7)
 
 
 def test_random_numbers_uniform_indices_and_the_flux_weighted_normal():
