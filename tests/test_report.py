@@ -5,6 +5,7 @@ import json
 import math
 import re
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -12,7 +13,8 @@ from roughgas.verification.report import SCALES, build_report
 from roughgas.verification.report.text import LARGE_DENSE, Z_FLAG
 
 SECTIONS = ["The systems", "Fig. 1", "Figs. 2-7", "Deviation from the theory", "Figs. 8-9",
-            "The collision clock", "Pair correlation at contact", "Late-time ratio", "Cross-checks",
+            "The collision clock", "Pair correlation at contact", "Late-time ratio", "What the Gaussian theory leaves out",
+            "Cross-checks",
             "Hard cases", "What accuracy costs in time", "Discussion", "Wall times"]
 
 
@@ -115,3 +117,68 @@ def test_claims_about_checks_are_measured_in_this_report(report):
     assert len(rows) == 12 and max(abs(float(x)) for x in rows) == pytest.approx(float(m.group(1)), abs=0.06)
     m = re.search(r"from the exact solution, in T or R, is ([0-9.e+-]+)\.", text)
     assert m and 0 < float(m.group(1)) < 1e-6 and math.isfinite(float(m.group(1)))
+
+
+def _pct(x):
+    return f"{100 * x:.1f}%"
+
+
+def test_the_gaussian_gaps_in_the_text_are_those_of_the_table(report):
+    out, text = report
+    gaps = pd.read_csv(out / "data" / "gaussian_gaps.csv")
+    S = SCALES["smoke"]
+    assert set(gaps["system"]) == set(S["gauss_systems"])
+    assert (gaps["seeds_DSMC"] == S["gauss_dsmc_seeds"]).all()
+    starts = {"T": "T at A tau", "R": "R at A tau", "T/R late": "The late-time T/R against K",
+              "F late": "The late-time decay prefactor F"}
+    for q, start in starts.items():
+        d = gaps[gaps["quantity"] == q]
+        para = _paragraph(text, start)
+        for col in ("DSMC_minus_theory", "ED_minus_DSMC"):
+            lo, hi = _pct(d[col].min()), _pct(d[col].max())
+            assert f"lies between {lo} and {hi}" in para, (q, col, para)
+            i = d[col].abs().idxmax()
+            assert f"largest {_pct(d.loc[i, col])} +- {_pct(d.loc[i, col + '_se'])}" in para
+        n_ng = int((d["DSMC_minus_theory_z"].abs() > Z_FLAG).sum())
+        n_co = int((d["ED_minus_DSMC_z"].abs() > Z_FLAG).sum())
+        assert re.findall(r"in (\d+) of (\d+) cases", para) == [(str(n_ng), str(len(d))), (str(n_co), str(len(d)))]
+    # the standard errors are over seeds: DSMC - theory carries the DSMC error alone
+    np.testing.assert_allclose(gaps["DSMC_minus_theory_se"], gaps["DSMC_se"] / gaps["theory"].abs(), rtol=1e-12)
+
+
+def test_the_cumulants_in_the_text_are_those_of_the_table(report):
+    out, text = report
+    cum = pd.read_csv(out / "data" / "gaussian_cumulants.csv")
+    assert set(cum[cum["dimension"] == 3]["cumulant"]) == {"a20", "a02", "a11", "vw_alignment"}
+    assert set(cum[cum["dimension"] == 2]["cumulant"]) == {"a20", "a02", "a11"}
+    for q, d in cum.groupby("cumulant"):
+        para = _paragraph(text, f"Late-time {q} ")
+        assert (f"lies between {d['DSMC_minus_gaussian'].min():.4f} and {d['DSMC_minus_gaussian'].max():.4f}"
+                in para), para
+        n = int((d["DSMC_minus_gaussian_z"].abs() > Z_FLAG).sum())
+        assert f"from zero in {n} of {len(d)} cases" in para
+
+
+def test_the_distributions_are_normalised_and_drawn_against_the_maxwellian(report):
+    out, text = report
+    dist = pd.read_csv(out / "data" / "gaussian_distributions.csv")
+    assert set(dist["engine"]) == {"ED", "DSMC"} and set(dist["quantity"]) == {"v", "omega"}
+    for _, d in dist.groupby(["system", "r", "beta", "engine", "quantity"]):
+        dx = np.diff(d["x"].to_numpy())
+        assert np.allclose(dx, dx[0]) and float((d["density"] * dx[0]).sum()) == pytest.approx(1.0, abs=1e-9)
+        assert float((d["maxwellian"] * dx[0]).sum()) == pytest.approx(1.0, abs=2e-3)
+    for name in SCALES["smoke"]["gauss_systems"]:
+        for kind in ("TR", "cumulants", "distributions"):
+            assert f"(fig/gauss_{kind}_{name}.png)" in text
+
+
+def test_the_work_precision_of_T_over_R_is_that_of_its_table(report):
+    out, text = report
+    wpr = pd.read_csv(out / "data" / "wp_ratio.csv")
+    assert set(wpr["engine"]) == {"ED", "DSMC"} and (wpr["cpu_seconds"] > 0).all()
+    target = wpr.groupby("engine")["rel_standard_error"].min().max()
+    para = _paragraph(text, "For a relative standard error of the late-time T/R")
+    assert f"of {target:.3g} (the smallest" in para
+    for eng, word in (("ED", "the event-driven engine needed"), ("DSMC", "and DSMC")):
+        c = wpr[(wpr["engine"] == eng) & (wpr["rel_standard_error"] <= target)]["cpu_seconds"].min()
+        assert f"{word} {c:.3g}" in para

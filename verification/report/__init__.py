@@ -27,9 +27,10 @@ from ...core.trajectory import write_atomic
 from ...ensemble import run_tasks
 from . import checks, data, figures, text
 from .document import Block, Document
-from .plan import (BETAS_2D, BETAS_3D, SCALES, WP_SIM, WP_TC, Plan, contact_g_plan, estimate,
-                   estimate_seconds, make_plan, planned_collisions, planned_seconds, planned_total,
-                   wp_simulation_plan, wp_tc_plan)
+from .plan import (BETAS_2D, BETAS_3D, GAUSS_R, SCALES, SYSTEMS, WP_RATIO, WP_SIM, WP_TC, Plan, contact_g_plan,
+                   distribution_tasks, estimate, estimate_seconds, make_plan, planned_collisions, planned_seconds,
+                   planned_total, wp_ratio_plan, wp_simulation_plan, wp_tc_plan)
+from .runs import run_distribution_tasks
 
 __all__ = ["build_report", "SCALES", "Plan", "make_plan", "estimate", "estimate_seconds",
            "planned_collisions", "planned_seconds", "planned_total", "Document", "Block"]
@@ -54,6 +55,41 @@ def plan_message(plan: Plan, jobs=None) -> str:
             f"the ensembles (plus a few minutes for the rest)")
 
 
+def _gaussian_section(plan: Plan, cache, doc, image, out):
+    """The section "What the Gaussian theory leaves out": tables, one figure of each kind per system."""
+    S = plan.S
+    doc.h2("What the Gaussian theory leaves out")
+    inputs = data.gaussian_inputs(plan)
+    curves = data.cached(cache, "gaussian_curves", lambda: data.gaussian_curves(plan), inputs=inputs)
+    gaps = data.cached(cache, "gaussian_gaps", lambda: data.gaussian_gap_table(plan), inputs=inputs)
+    cum = data.cached(cache, "gaussian_cumulants", lambda: data.gaussian_cumulant_table(plan), inputs=inputs)
+    dist = data.cached(cache, "gaussian_distributions", lambda: data.gaussian_distributions(plan),
+                       inputs=data.distribution_inputs(plan))
+    systems = gaps.drop_duplicates("system")[["system", "dimension", "N", "seeds_ED", "seeds_DSMC"]].copy()
+    systems["volume_fraction"] = [S[n][2] for n in systems["system"]]
+    left_out = [n for n in SYSTEMS if n not in S["gauss_systems"]]
+    doc.p(text.gaussian_intro(systems, left_out, GAUSS_R, S["gauss_betas"], data.LATE_SAMPLES,
+                              S["a_tau_max"], data.GAUSS_A_TAU))
+    cols = ["system", "r", "beta", "quantity", "A_tau", "theory", "DSMC", "DSMC_se", "ED", "ED_se",
+            "DSMC_minus_theory", "DSMC_minus_theory_se", "ED_minus_DSMC", "ED_minus_DSMC_se"]
+    doc.table(gaps[cols])
+    for s in text.gaussian_gap_sentences(gaps):
+        doc.p(s)
+    doc.table(cum[["system", "r", "beta", "cumulant", "gaussian", "DSMC", "DSMC_se", "ED", "ED_se",
+                   "DSMC_minus_gaussian", "ED_minus_DSMC", "ED_minus_DSMC_se"]])
+    for s in text.gaussian_cumulant_sentences(cum):
+        doc.p(s)
+    for row in systems.itertuples():
+        name = row.system
+        image(figures.gaussian_tr(out / "fig" / f"gauss_TR_{name}.png", curves, gaps, name),
+              text.gaussian_tr_caption(name, row.N, row.seeds_ED, row.seeds_DSMC, GAUSS_R, S["gauss_betas"]))
+        image(figures.gaussian_cumulants(out / "fig" / f"gauss_cumulants_{name}.png", curves, name),
+              text.gaussian_cumulant_caption(name, row.dimension, GAUSS_R))
+        d = dist[dist["system"] == name]
+        image(figures.gaussian_distributions(out / "fig" / f"gauss_distributions_{name}.png", dist, name),
+              text.gaussian_distribution_caption(name, float(d["A_tau"].median())))
+
+
 def build_report(scale: str = "quick", out: str | Path = "report", log=print, jobs=None) -> Path:
     plan = make_plan(scale, out)
     S, out = plan.S, Path(out)
@@ -71,7 +107,9 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
     # -- plan and run all simulation ensembles first (in parallel processes) --
     log(plan_message(plan, jobs))
     t0 = time.perf_counter()
-    run_tasks(plan.tasks, jobs=jobs)
+    run_distribution_tasks(distribution_tasks(plan), jobs=jobs)   # seed 1 of the Gaussian section
+    ratio_plan = wp_ratio_plan(out, S)   # run with the ensembles: one pool of processes
+    run_tasks(plan.tasks + [t for *_, ts, _ in ratio_plan for t in ts], jobs=jobs)
     timings["simulation ensembles"] = time.perf_counter() - t0
     tables = data.ensemble_tables(plan, cache)
     dev = data.cached(cache, "deviations", lambda: data.deviation_table(plan, tables),
@@ -192,6 +230,11 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
     doc.table(data.cached(cache, "asymptotic", lambda: data.asymptotic_table(plan, tables),
                           inputs=data.input_files(t[1] for t in plan.tasks)))
 
+    # -- what the Gaussian theory leaves out: theory, DSMC and ED side by side --
+    t0 = time.perf_counter()
+    _gaussian_section(plan, cache, doc, image, out)
+    timings["Gaussian section (tables, figures)"] = time.perf_counter() - t0
+
     # -- cross-checks --
     t0 = time.perf_counter()
     doc.h2("Cross-checks")
@@ -226,6 +269,11 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
                       inputs=data.input_files(t[1] for _, _, ts, _ in wp_plan for t in ts))
     image(figures.wp_simulation(out / "fig" / "wp_simulation.png", sim), text.wp_simulation_caption(WP_SIM))
     doc.table(sim)
+    wpr = data.cached(cache, "wp_ratio", lambda: data.wp_ratio_table(ratio_plan),
+                      inputs=data.input_files(t[1] for *_, ts, _ in ratio_plan for t in ts))
+    image(figures.wp_ratio(out / "fig" / "wp_ratio.png", wpr), text.wp_ratio_caption(WP_RATIO))
+    doc.table(wpr)
+    doc.p(text.wp_ratio_sentence(wpr))
     tc_plan = wp_tc_plan(out, S)
     outcomes = {}
     for tc, ts, _ in tc_plan:

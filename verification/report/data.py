@@ -304,3 +304,194 @@ def eq25_line(c, a0: float = 10.0, a_range=(1.0, 4.0), n: int = 20):
     R0 = float(theory.solve(3, c.r, c.beta, [a0 / c.A], solver="exact")["R"].iloc[0]) * c.A / c.B
     xs = np.logspace(*a_range, n)
     return xs, R0 * (xs / a0) ** (-c.alpha), c.alpha
+
+
+# ---- what the Gaussian theory leaves out (DSMC and the event-driven engine) -----------------------
+#: the late window: the last LATE_SAMPLES sample times every seed reached
+LATE_SAMPLES = 5
+#: T and R are compared at the sample nearest this A tau (the end of the early window)
+GAUSS_A_TAU = EARLY[1]
+ENGINE_NAMES = {"fast": "ED", "dsmc": "DSMC"}
+
+
+def seed_frames(folders) -> list[pd.DataFrame]:
+    """energies.csv of every seed, cut to the sample times they all reached (checked equal)."""
+    frames = [pd.read_csv(Path(f) / "energies.csv") for f in folders]
+    n = min(len(f) for f in frames)
+    t = frames[0]["t"].to_numpy()[:n]
+    for f in frames[1:]:
+        if not np.array_equal(f["t"].to_numpy()[:n], t):
+            raise ValueError("the seeds of an ensemble must share their sample times")
+    return [f.iloc[:n].reset_index(drop=True) for f in frames]
+
+
+def _mean_sem(a, axis=0):
+    a = np.asarray(a, float)
+    m = a.shape[axis]
+    with np.errstate(invalid="ignore"):
+        mean = np.mean(a, axis=axis)
+        sem = np.std(a, axis=axis, ddof=1) / math.sqrt(m) if m > 1 else np.full_like(mean, math.nan)
+    return mean, sem
+
+
+def gaussian_inputs(plan) -> list[Path]:
+    return input_files(t[1] for e in plan.gaussian.values() for t in e.tasks)
+
+
+def _cumulant_names(dim):
+    return ["a20", "a02", "a11"] + (["vw_alignment"] if dim == 3 else [])
+
+
+def gaussian_value(name: str) -> float:
+    """The value of a cumulant for independent Maxwellians (Eq. 10): 0, and 1/3 for vw_alignment."""
+    return 1.0 / 3.0 if name == "vw_alignment" else 0.0
+
+
+def gaussian_curves(plan) -> pd.DataFrame:
+    """Ensemble mean and standard error over seeds of T, R and the cumulants at every common
+    sample, per (system, r, beta, engine), with the theory's value (T, R of Eqs. 15/21 solved
+    exactly; the Gaussian value of each cumulant)."""
+    rows = []
+    for (name, r, beta, engine), e in plan.gaussian.items():
+        frames = seed_frames([t[1] for t in e.tasks])
+        tau = frames[0]["tau"].to_numpy()
+        c = theory.constants(e.dim, r, beta)
+        th = theory.solve(e.dim, r, beta, tau, solver="exact")
+        for q in ("T", "R", *_cumulant_names(e.dim)):
+            mean, sem = _mean_sem([f[q].to_numpy(float) for f in frames])
+            ref = th[q].to_numpy() if q in ("T", "R") else np.full(len(tau), gaussian_value(q))
+            rows.append(pd.DataFrame(dict(system=name, dimension=e.dim, N=e.N, r=r, beta=beta,
+                                          engine=ENGINE_NAMES[engine], seeds=len(frames), quantity=q,
+                                          t=frames[0]["t"], tau=tau, A_tau=c.A * tau, mean=mean, sem=sem,
+                                          theory=ref)))
+    return pd.concat(rows, ignore_index=True)
+
+
+def _per_seed_late(frames, dim, r, beta):
+    """Per seed: T/R averaged over the late window and F from a fit of T^(-1/2) = (F/2)(tau + tau_s)
+    over it (Eq. 19)."""
+    ratio, F = [], []
+    for f in frames:
+        late = f.iloc[-LATE_SAMPLES:]
+        ratio.append(float(np.mean(late["T"] / late["R"])))
+        F.append(2.0 * float(np.polyfit(late["tau"], late["T"] ** -0.5, 1)[0]))
+    return np.array(ratio), np.array(F)
+
+
+def _gap(a, sa, b, sb):
+    """a/b - 1 and its standard error (independent a, b; first-order propagation)."""
+    g = a / b - 1.0
+    se = math.sqrt((sa / b) ** 2 + (a * sb / b ** 2) ** 2) if math.isfinite(sb) else abs(sa / b)
+    return g, se
+
+
+def gaussian_gap_table(plan) -> pd.DataFrame:
+    """Per (system, r, beta) and quantity: the theory, the DSMC and the ED ensemble (mean and
+    standard error over seeds), the non-Gaussian part DSMC/theory - 1 and the part of the
+    correlations and density ED/DSMC - 1, each with its standard error and in standard errors (z).
+    Quantities: T and R at the sample nearest A tau = 10, the late-time T/R against K
+    (Eqs. 17/22) and the late-time decay prefactor F (Eq. 19 fit) against F of Eq. 18."""
+    rows = []
+    keys = sorted({k[:3] for k in plan.gaussian}, key=lambda k: (SYSTEMS.index(k[0]), k[1], k[2]))
+    for name, r, beta in keys:
+        eds, dss = plan.gaussian[(name, r, beta, "fast")], plan.gaussian[(name, r, beta, "dsmc")]
+        dim = eds.dim
+        c = theory.constants(dim, r, beta)
+        fr = {k: seed_frames([t[1] for t in e.tasks]) for k, e in (("ED", eds), ("DSMC", dss))}
+        n = min(len(fr["ED"][0]), len(fr["DSMC"][0]))
+        fr = {k: [f.iloc[:n] for f in v] for k, v in fr.items()}
+        tau = fr["ED"][0]["tau"].to_numpy()
+        if not np.array_equal(tau, fr["DSMC"][0]["tau"].to_numpy()):
+            raise ValueError("DSMC and ED ensembles must share their sample times")
+        i = int(np.argmin(np.abs(np.log(np.maximum(c.A * tau, 1e-300) / GAUSS_A_TAU))))
+        th = theory.solve(dim, r, beta, [tau[i]], solver="exact")
+        vals = {}
+        for k, frames in fr.items():
+            late_ratio, late_F = _per_seed_late(frames, dim, r, beta)
+            vals[k] = {"T": _mean_sem([f["T"].iloc[i] for f in frames]),
+                       "R": _mean_sem([f["R"].iloc[i] for f in frames]),
+                       "T/R late": _mean_sem(late_ratio), "F late": _mean_sem(late_F)}
+        refs = {"T": float(th["T"].iloc[0]), "R": float(th["R"].iloc[0]), "T/R late": c.K, "F late": c.F}
+        for q, ref in refs.items():
+            (m_e, s_e), (m_d, s_d) = vals["ED"][q], vals["DSMC"][q]
+            ng, ng_se = _gap(float(m_d), float(s_d), ref, math.nan)
+            co, co_se = _gap(float(m_e), float(s_e), float(m_d), float(s_d))
+            rows.append(dict(system=name, dimension=dim, N=eds.N, r=r, beta=beta, quantity=q,
+                             A_tau=float(c.A * (tau[i] if q in ("T", "R") else tau[-1])),
+                             seeds_ED=eds.seeds, seeds_DSMC=dss.seeds, theory=ref,
+                             DSMC=float(m_d), DSMC_se=float(s_d), ED=float(m_e), ED_se=float(s_e),
+                             DSMC_minus_theory=ng, DSMC_minus_theory_se=ng_se,
+                             DSMC_minus_theory_z=ng / ng_se if ng_se > 0 else math.nan,
+                             ED_minus_DSMC=co, ED_minus_DSMC_se=co_se,
+                             ED_minus_DSMC_z=co / co_se if co_se > 0 else math.nan))
+    return pd.DataFrame(rows)
+
+
+def gaussian_cumulant_table(plan) -> pd.DataFrame:
+    """Per (system, r, beta) and cumulant: its late-time value (mean over the late window per
+    seed, then mean and standard error over seeds) for DSMC and ED, the Gaussian value, and the
+    differences DSMC - Gaussian and ED - DSMC with standard errors."""
+    rows = []
+    keys = sorted({k[:3] for k in plan.gaussian}, key=lambda k: (SYSTEMS.index(k[0]), k[1], k[2]))
+    for name, r, beta in keys:
+        v = {}
+        for engine in ("fast", "dsmc"):
+            e = plan.gaussian[(name, r, beta, engine)]
+            frames = seed_frames([t[1] for t in e.tasks])
+            v[ENGINE_NAMES[engine]] = {q: _mean_sem([float(np.mean(f[q].iloc[-LATE_SAMPLES:])) for f in frames])
+                                       for q in _cumulant_names(e.dim)}
+        for q in _cumulant_names(e.dim):
+            (m_e, s_e), (m_d, s_d) = v["ED"][q], v["DSMC"][q]
+            g = gaussian_value(q)
+            co_se = math.sqrt(s_e ** 2 + s_d ** 2)
+            rows.append(dict(system=name, dimension=e.dim, r=r, beta=beta, cumulant=q, gaussian=g,
+                             DSMC=float(m_d), DSMC_se=float(s_d), ED=float(m_e), ED_se=float(s_e),
+                             DSMC_minus_gaussian=float(m_d) - g,
+                             DSMC_minus_gaussian_z=(float(m_d) - g) / float(s_d) if s_d > 0 else math.nan,
+                             ED_minus_DSMC=float(m_e - m_d), ED_minus_DSMC_se=co_se,
+                             ED_minus_DSMC_z=float(m_e - m_d) / co_se if co_se > 0 else math.nan))
+    return pd.DataFrame(rows)
+
+
+def maxwellian(x, k: int):
+    """The density of |u| / sqrt(2 s^2) for u Gaussian with k components of variance s^2:
+    2 x^(k-1) exp(-x^2) / Gamma(k/2) (speed: k = D; spin: k = 2D - 3)."""
+    x = np.asarray(x, float)
+    return 2.0 * x ** (k - 1) * np.exp(-x * x) / math.gamma(k / 2.0)
+
+
+def gaussian_distributions(plan) -> pd.DataFrame:
+    """The last distribution sample of seed 1 of every Gaussian-section ensemble
+    (distributions.csv), with the Maxwellian at the bin centres."""
+    rows = []
+    for (name, r, beta, engine), e in plan.gaussian.items():
+        d = pd.read_csv(Path(e.tasks[0][1]) / "distributions.csv")
+        d = d[d["t"] == d["t"].max()].copy()
+        k = np.where(d["quantity"] == "v", e.dim, 2 * e.dim - 3)
+        d["maxwellian"] = [float(maxwellian(x, kk)) for x, kk in zip(d["x"], k)]
+        d["A_tau"] = theory.constants(e.dim, r, beta).A * d["tau"]
+        for col, val in (("system", name), ("dimension", e.dim), ("r", r), ("beta", beta),
+                         ("engine", ENGINE_NAMES[engine])):
+            d[col] = val
+        rows.append(d)
+    return pd.concat(rows, ignore_index=True)
+
+
+def distribution_inputs(plan) -> list[Path]:
+    return [Path(e.tasks[0][1]) / n for e in plan.gaussian.values() for n in ("distributions.csv", "run.json")]
+
+
+def wp_ratio_table(wp_plan) -> pd.DataFrame:
+    """Per engine, N and seeds: the late-time T/R (mean over seeds of the late-window mean), its
+    standard error over seeds, both relative to K, and the CPU seconds of the runs."""
+    from .plan import WP_RATIO
+    p, rows = WP_RATIO, []
+    c = theory.constants(p["dim"], p["r"], p["beta"])
+    for engine, N, seeds, tasks, _folder in wp_plan:
+        folders = [t[1] for t in tasks]
+        ratio, _ = _per_seed_late(seed_frames(folders), p["dim"], p["r"], p["beta"])
+        m, s = _mean_sem(ratio)
+        rows.append(dict(engine=ENGINE_NAMES[engine], N=int(N), seeds=int(seeds), N_times_seeds=int(N * seeds),
+                         T_over_R_late=float(m), rel_standard_error=float(s) / c.K,
+                         rel_deviation_from_K=float(m) / c.K - 1.0, K=c.K, cpu_seconds=wall_seconds(folders)))
+    return pd.DataFrame(rows)

@@ -16,7 +16,8 @@ import matplotlib.transforms as mtransforms  # noqa: E402
 import numpy as np  # noqa: E402
 
 __all__ = ["COLORS", "MARKERS", "QUANTITIES", "fig1", "cooling", "fig8", "fig9", "clock",
-           "wp_theory", "wp_simulation", "wp_tc", "scaled", "point_label"]
+           "wp_theory", "wp_simulation", "wp_tc", "scaled", "point_label", "gaussian_tr", "gaussian_cumulants",
+           "gaussian_distributions", "wp_ratio"]
 
 COLORS = ["#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a6761d"]
 MARKERS = ["o", "s", "^", "D", "v", "P", "X"]
@@ -213,4 +214,135 @@ def wp_tc(path, df) -> dict:
         _zeros_at_axis(ax, ok.loc[v == 0, "contact_time"], COLORS[k], f"{lab} = 0 (exact; at the axis)", mk, row=k)
     ax.set_xlabel("t_c"); ax.set_ylabel("relative change / fraction"); ax.legend(fontsize=7)
     ax.set_title("(c) the t_c model")
+    return _save(fig, path)
+
+
+# ---- what the Gaussian theory leaves out -----------------------------------------------------------
+def _beta_colors(betas):
+    return {b: COLORS[i % len(COLORS)] for i, b in enumerate(sorted(betas))}
+
+
+def gaussian_tr(path, curves, gaps, system) -> dict:
+    """Rows: T/T_theory and R/R_theory against A tau (ED symbols with standard-error bars, DSMC
+    lines with a band of one standard error), one column per r; last row: the late-time T/R over
+    K and F over F (Eq. 18) against beta, ED and DSMC."""
+    cv = curves[curves["system"] == system]
+    rs = sorted(cv["r"].unique())
+    col = _beta_colors(cv["beta"].unique())
+    fig, axes = plt.subplots(3, len(rs), figsize=(5.5 * len(rs), 11), squeeze=False)
+    for j, r in enumerate(rs):
+        for i, q in enumerate(("T", "R")):
+            ax = axes[i, j]
+            for beta in sorted(cv["beta"].unique()):
+                for eng in ("DSMC", "ED"):
+                    d = cv[(cv["r"] == r) & (cv["beta"] == beta) & (cv["engine"] == eng) & (cv["quantity"] == q)
+                           & (cv["A_tau"] > 0) & (cv["theory"] > 0)]
+                    y, e = d["mean"] / d["theory"], d["sem"] / d["theory"]
+                    if eng == "DSMC":
+                        ax.plot(d["A_tau"], y, "-", color=col[beta], lw=1.2, label=f"DSMC, beta = {beta:g}")
+                        ax.fill_between(d["A_tau"], y - e, y + e, color=col[beta], alpha=0.25, lw=0)
+                    else:
+                        ax.errorbar(d["A_tau"], y, yerr=e, fmt="o", ms=3, color=col[beta], mfc="none",
+                                    label=f"ED, beta = {beta:g}")
+            ax.axhline(1.0, color="k", lw=0.8, label="theory, Eqs. (15)/(21)")
+            ax.set_xscale("log"); ax.set_xlabel("A tau"); ax.set_ylabel(f"{q} / {q}_theory")
+            ax.set_title(f"{system}, r = {r:g}")
+            if i == 0 and j == 0:
+                ax.legend(fontsize=6, ncol=2)
+    g = gaps[gaps["system"] == system]
+    for j, (q, lab) in enumerate((("T/R late", "late T/R / K"), ("F late", "late F / F (Eq. 18)"))):
+        ax = axes[2, min(j, len(rs) - 1)] if len(rs) > 1 else axes[2, 0]
+        for k, r in enumerate(rs):
+            d = g[(g["quantity"] == q) & (g["r"] == r)]
+            for eng, mk, dx in (("DSMC", "s", -0.04), ("ED", "o", 0.04)):
+                ax.errorbar(d["beta"] + dx + 0.015 * k, d[eng] / d["theory"], yerr=d[f"{eng}_se"] / d["theory"],
+                            fmt=mk, color=COLORS[k], mfc="none" if eng == "ED" else COLORS[k],
+                            label=f"{eng}, r = {r:g}")
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.set_xlabel("beta"); ax.set_ylabel(lab); ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
+def gaussian_cumulants(path, curves, system) -> dict:
+    """The cumulants against A tau, one row per r, one column per cumulant: ED symbols with
+    standard-error bars, DSMC lines with a one-standard-error band, the Gaussian value dashed."""
+    cv = curves[curves["system"] == system]
+    rs = sorted(cv["r"].unique())
+    qs = [q for q in ("a20", "a02", "a11", "vw_alignment") if q in set(cv["quantity"])]
+    col = _beta_colors(cv["beta"].unique())
+    fig, axes = plt.subplots(len(rs), len(qs), figsize=(4.2 * len(qs), 3.6 * len(rs)), squeeze=False)
+    for i, r in enumerate(rs):
+        for j, q in enumerate(qs):
+            ax = axes[i, j]
+            for beta in sorted(cv["beta"].unique()):
+                for eng in ("DSMC", "ED"):
+                    d = cv[(cv["r"] == r) & (cv["beta"] == beta) & (cv["engine"] == eng) & (cv["quantity"] == q)
+                           & (cv["A_tau"] > 0)]
+                    d = d[np.isfinite(d["mean"])]
+                    if eng == "DSMC":
+                        ax.plot(d["A_tau"], d["mean"], "-", color=col[beta], lw=1.2, label=f"DSMC, beta = {beta:g}")
+                        ax.fill_between(d["A_tau"], d["mean"] - d["sem"], d["mean"] + d["sem"], color=col[beta],
+                                        alpha=0.25, lw=0)
+                    else:
+                        ax.errorbar(d["A_tau"], d["mean"], yerr=d["sem"], fmt="o", ms=2.5, color=col[beta],
+                                    mfc="none", label=f"ED, beta = {beta:g}")
+            ax.axhline(1 / 3 if q == "vw_alignment" else 0.0, color="k", ls="--", lw=0.8, label="Gaussian")
+            ax.set_xscale("log"); ax.set_xlabel("A tau"); ax.set_ylabel(q); ax.set_title(f"{system}, r = {r:g}")
+            if i == 0 and j == 0:
+                ax.legend(fontsize=6, ncol=2)
+    return _save(fig, path)
+
+
+def gaussian_distributions(path, dist, system) -> dict:
+    """Speed and spin densities in thermal units at the last sample (seed 1), log y: ED symbols,
+    DSMC lines, the Maxwellian black; one row per r.  Empty bins are not drawn."""
+    dd = dist[dist["system"] == system]
+    rs = sorted(dd["r"].unique())
+    col = _beta_colors(dd["beta"].unique())
+    fig, axes = plt.subplots(len(rs), 2, figsize=(11, 3.8 * len(rs)), squeeze=False)
+    for i, r in enumerate(rs):
+        for j, (q, lab) in enumerate((("v", "speed density"), ("omega", "spin density"))):
+            ax = axes[i, j]
+            first = True
+            drawn = dd[(dd["r"] == r) & (dd["quantity"] == q) & (dd["density"] > 0)]
+            xmax = float(drawn["x"].max()) if len(drawn) else 0.0
+            floor = 0.3 * float(drawn["density"].min()) if len(drawn) else 0.0
+            for beta in sorted(dd["beta"].unique()):
+                for eng in ("DSMC", "ED"):
+                    d = dd[(dd["r"] == r) & (dd["beta"] == beta) & (dd["engine"] == eng) & (dd["quantity"] == q)]
+                    d = d[d["density"] > 0]
+                    if eng == "DSMC":
+                        ax.plot(d["x"], d["density"], "-", color=col[beta], lw=1.0, label=f"DSMC, beta = {beta:g}")
+                    else:
+                        ax.plot(d["x"], d["density"], "o", ms=2.5, color=col[beta], mfc="none",
+                                label=f"ED, beta = {beta:g}")
+                    if first and len(d):
+                        m = dd[(dd["r"] == r) & (dd["quantity"] == q) & (dd["maxwellian"] > floor)
+                           & (dd["x"] <= xmax)]
+                        m = m.drop_duplicates("x").sort_values("x")
+                        ax.plot(m["x"], m["maxwellian"], "k-", lw=1.6, label="Maxwellian")
+                        first = False
+            ax.set_yscale("log"); ax.set_xlabel("x (thermal units)"); ax.set_ylabel(lab)
+            ax.set_title(f"{system}, r = {r:g}, {q}")
+            if i == 0 and j == 0:
+                ax.legend(fontsize=6, ncol=2)
+    return _save(fig, path)
+
+
+def wp_ratio(path, df) -> dict:
+    """Standard error (filled) and |deviation from K| (open) of the late-time T/R, relative to K,
+    against the CPU seconds of the runs, per engine."""
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for k, eng in enumerate(("ED", "DSMC")):
+        d = df[df["engine"] == eng]
+        ax.loglog(d["cpu_seconds"], d["rel_standard_error"], MARKERS[k], color=COLORS[k],
+                  label=f"{eng}: standard error over seeds")
+        dev = d["rel_deviation_from_K"].abs()
+        pos = dev > 0
+        ax.loglog(d.loc[pos, "cpu_seconds"], dev[pos], MARKERS[k], color=COLORS[k], mfc="none",
+                  label=f"{eng}: |T/R / K - 1|")
+        for r in d.itertuples():
+            ax.annotate(point_label(r.N, r.seeds), (r.cpu_seconds, r.rel_standard_error), fontsize=6)
+    ax.set_xlabel("CPU seconds of the runs"); ax.set_ylabel("relative error of the late-time T/R")
+    ax.legend(fontsize=7); ax.set_title("(d) late-time T/R: ED against DSMC")
     return _save(fig, path)

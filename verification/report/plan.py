@@ -24,7 +24,8 @@ from ...theory.solve import exact_state_at_s
 __all__ = ["SCALES", "SYSTEMS", "FIG9_R", "BETAS_2D", "BETAS_3D", "Ensemble", "Plan", "make_plan",
            "ensemble_tasks", "fig9_contact_time", "contact_g_plan", "wp_simulation_plan",
            "wp_tc_plan", "WP_TC_CONTACT_TIMES", "collision_clock", "planned_collisions",
-           "planned_seconds", "planned_total", "estimate_seconds", "estimate"]
+           "planned_seconds", "planned_total", "estimate_seconds", "estimate", "GAUSS_R",
+           "observables_for", "wp_ratio_plan", "WP_RATIO", "distribution_tasks"]
 
 # ---- scales -------------------------------------------------------------------------------------
 A_TAU_MAX = 1e3        # the paper's range for r = 0.99
@@ -44,6 +45,9 @@ SCALES = {
         "crosscheck_collisions": 20_000, "wp_tolerances": (1e-3, 1e-5, 1e-7, 1e-9, 1e-11, 1e-13, 1e-15),
         "wp_repeats": 3, "a_tau_max": A_TAU_MAX, "a_tau_fig8": A_TAU_MAX_FIG8,
         "mc_samples": 400_000,
+        # the section "What the Gaussian theory leaves out": systems, DSMC seeds (same N as ED)
+        "gauss_systems": ("2d_dilute", "2d_small", "3d_medium"), "gauss_betas": (-0.5, 0.0, 0.5, 1.0),
+        "gauss_dsmc_seeds": 48, "wp_ratio_sizes": (50, 200, 800), "wp_ratio_seeds": (2, 8),
     },
     # a whole report in well under a minute, for the test suite (not a result to read)
     "smoke": {
@@ -53,6 +57,8 @@ SCALES = {
         "fig9_seeds": 1, "wp_sizes": (30, 60), "tc_N": 100,
         "crosscheck_collisions": 500, "wp_tolerances": (1e-4, 1e-10), "wp_repeats": 1, "g_scale": 0.1,
         "a_tau_max": 10.0, "a_tau_fig8": 30.0, "mc_samples": 20_000,
+        "gauss_systems": ("2d_dilute", "3d_medium"), "gauss_betas": (0.0,), "gauss_dsmc_seeds": 4,
+        "wp_ratio_sizes": (30, 60), "wp_ratio_seeds": (2,),
     },
     "paper": {
         "2d_small": (2, 198, 0.25, 32, BETAS_2D), "2d_dilute": (2, 198, 0.01, 32, BETAS_2D),
@@ -63,6 +69,8 @@ SCALES = {
         "crosscheck_collisions": 50_000, "wp_tolerances": (1e-3, 1e-5, 1e-7, 1e-9, 1e-11, 1e-13, 1e-15),
         "wp_repeats": 3, "a_tau_max": A_TAU_MAX, "a_tau_fig8": A_TAU_MAX_FIG8,
         "mc_samples": 1_000_000,
+        "gauss_systems": ("2d_dilute", "2d_small", "3d_dilute", "3d_medium"), "gauss_betas": (-0.5, 0.0, 0.5, 1.0),
+        "gauss_dsmc_seeds": 128, "wp_ratio_sizes": (50, 200, 800, 3200), "wp_ratio_seeds": (2, 8, 32),
     },
 }
 
@@ -78,16 +86,25 @@ def _t_max(dim, rho, r, beta, a_tau):
     return theory.t_from_tau(dim, rho, a_tau / c.A)
 
 
-def ensemble_tasks(root: Path, name, dim, N, rho, seeds, r, beta, a_tau, tc=0.0, sampling=10):
+def observables_for(dim: int) -> list[str]:
+    """The cumulants of the Gaussian section: a20, a02, a11, and vw_alignment in 3D."""
+    return ["a20", "a02", "a11"] + (["vw_alignment"] if dim == 3 else [])
+
+
+def ensemble_tasks(root: Path, name, dim, N, rho, seeds, r, beta, a_tau, tc=0.0, sampling=10,
+                   engine="fast", observables=()):
     """The run tasks (scene dict, folder, engine, checkpoint_every) of seeds 1..seeds, and
-    their common folder."""
+    their common folder (under runs/dsmc/ for the DSMC engine)."""
     d = dict(dimension=dim, particles=N, volume_fraction=rho, restitution=r,
              tangential_restitution=beta, contact_time=tc,
              stop={"temperature": 1e-14, "collisions_per_particle": 1e7,
                    "time": _t_max(dim, rho, r, beta, a_tau)},
              sampling={"first": 0.01, "per_decade": sampling})
-    folder = Path(root) / "runs" / f"{name}" / f"r={r},beta={beta},tc={tc}"
-    return [({**d, "seed": s}, str(folder / f"seed-{s}"), "fast", None) for s in range(1, seeds + 1)], folder
+    if observables:
+        d["observables"] = list(observables)
+    base = Path(root) / "runs" / ("dsmc" if engine == "dsmc" else "")
+    folder = base / f"{name}" / f"r={r},beta={beta},tc={tc}"
+    return [({**d, "seed": s}, str(folder / f"seed-{s}"), engine, None) for s in range(1, seeds + 1)], folder
 
 
 @dataclass
@@ -102,6 +119,7 @@ class Ensemble:
     tc: float
     folder: Path
     tasks: list = field(repr=False)
+    engine: str = "fast"
 
     @property
     def seeds(self) -> int:
@@ -116,10 +134,19 @@ class Plan:
     S: dict
     out: Path
     ensembles: dict
+    #: the section "What the Gaussian theory leaves out": (system, r, beta, engine) -> Ensemble;
+    #: its r = 0.99 event-driven ensembles are those of Figs. 2-7 where they exist (same folders)
+    gaussian: dict = field(default_factory=dict)
 
     @property
     def tasks(self) -> list:
-        return [t for e in self.ensembles.values() for t in e.tasks]
+        seen, out = set(), []
+        for e in (*self.ensembles.values(), *self.gaussian.values()):
+            for t in e.tasks:
+                if t[1] not in seen:
+                    seen.add(t[1])
+                    out.append(t)
+        return out
 
     def systems(self) -> list[str]:
         return [n for n in SYSTEMS if n in self.S]
@@ -130,21 +157,45 @@ def make_plan(scale: str, out: str | Path) -> Plan:
     if scale not in SCALES:
         raise ValueError(f"scale must be one of {', '.join(SCALES)}, got {scale!r}")
     S, out = SCALES[scale], Path(out)
-    ens = {}
+    ens, gauss = {}, {}
     for name in SYSTEMS:
         if name not in S:
             continue
         dim, N, rho, seeds, betas = S[name]
+        obs = observables_for(dim) if name in S["gauss_systems"] else ()
         for beta in betas:
-            tasks, folder = ensemble_tasks(out, name, dim, N, rho, seeds, 0.99, beta, S["a_tau_max"])
+            tasks, folder = ensemble_tasks(out, name, dim, N, rho, seeds, 0.99, beta, S["a_tau_max"],
+                                           observables=obs)
             ens[(name, 0.99, beta, 0.0)] = Ensemble(name, dim, N, rho, 0.99, beta, 0.0, folder, tasks)
+        if not obs:
+            continue
+        for r in GAUSS_R:
+            for beta in S["gauss_betas"]:
+                for engine, n in (("fast", seeds), ("dsmc", S["gauss_dsmc_seeds"])):
+                    if engine == "fast" and (name, r, beta, 0.0) in ens:
+                        gauss[(name, r, beta, engine)] = ens[(name, r, beta, 0.0)]
+                        continue
+                    tasks, folder = ensemble_tasks(out, name, dim, N, rho, n, r, beta, S["a_tau_max"],
+                                                   engine=engine, observables=obs)
+                    gauss[(name, r, beta, engine)] = Ensemble(name, dim, N, rho, r, beta, 0.0, folder,
+                                                              tasks, engine)
     dim, N, rho, _, _ = S["3d_medium"]
     for r in FIG9_R:
         tc = fig9_contact_time(r)
         tasks, folder = ensemble_tasks(out, "3d_medium_fig9", dim, N, rho, S["fig9_seeds"], r, -0.9,
                                        S["a_tau_fig8"], tc=tc)
         ens[("fig9", r, -0.9, tc)] = Ensemble("3d_medium_fig9", dim, N, rho, r, -0.9, tc, folder, tasks)
-    return Plan(scale, S, out, ens)
+    return Plan(scale, S, out, ens, gauss)
+
+
+#: the restitutions of the Gaussian section (its betas are the scale's "gauss_betas")
+GAUSS_R = (0.9, 0.99)
+
+
+def distribution_tasks(plan: Plan) -> list:
+    """Seed 1 of every ensemble of the Gaussian section: these runs also write distributions.csv
+    (the same run otherwise, so the ensembles reuse it)."""
+    return [e.tasks[0] for e in plan.gaussian.values()]
 
 
 CONTACT_G_SYSTEMS = ((2, 0.01, 400), (2, 0.1, 1000), (2, 0.25, 2000), (3, 0.0021, 1000),
@@ -176,6 +227,18 @@ def wp_simulation_plan(out: Path, S: dict):
     return [(N, seeds, *ensemble_tasks(out, f"wp_sim/N={N}", p["dim"], N, p["rho"], seeds, p["r"],
                                        p["beta"], p["a_tau"], sampling=5))
             for N in S["wp_sizes"] for seeds in (1, 4)]
+
+
+#: the work-precision of the late-time T/R: rough disks in the most dilute system, both engines
+WP_RATIO = dict(dim=2, rho=0.01, r=0.9, beta=0.0, a_tau=100.0)
+
+
+def wp_ratio_plan(out: Path, S: dict):
+    """[(engine, N, seeds, tasks, folder)] for N in the scale's sizes, seeds in its seed counts."""
+    p = WP_RATIO
+    return [(engine, N, seeds, *ensemble_tasks(out, f"wp_ratio/N={N},seeds={seeds}", p["dim"], N, p["rho"],
+                                               seeds, p["r"], p["beta"], p["a_tau"], sampling=5, engine=engine))
+            for engine in ("fast", "dsmc") for N in S["wp_ratio_sizes"] for seeds in S["wp_ratio_seeds"]]
 
 
 WP_TC = dict(dim=2, rho=0.4, r=0.3, beta=-1.0, a_tau=30.0, seeds=2)
@@ -246,9 +309,17 @@ def planned_collisions(d: dict) -> float:
     return d["particles"] * (c + d.get("equilibration", 20)) / 2
 
 
-def planned_seconds(d: dict) -> float:
+#: DSMC: seconds per collision (about 5e6 collisions per second) and per run in a pool's worker
+COST_DSMC_COLLISION = 2e-7
+COST_DSMC_RUN = 0.03
+
+
+def planned_seconds(d: dict, engine: str = "fast") -> float:
     """Collisions plus cell crossings: a particle crosses D sqrt(2T/pi)/w cell faces per unit time
-    against G T^(1/2)/2 collisions, so each pair collision brings 2 D sqrt(2/pi)/(w G) crossings."""
+    against G T^(1/2)/2 collisions, so each pair collision brings 2 D sqrt(2/pi)/(w G) crossings.
+    DSMC: collisions only."""
+    if engine == "dsmc":
+        return planned_collisions(d) * COST_DSMC_COLLISION + COST_DSMC_RUN
     dim = d["dimension"]
     n = theory.number_density(dim, d["volume_fraction"])
     w = max(1.0, (CELL_OCCUPANCY / n) ** (1.0 / dim))
@@ -263,7 +334,7 @@ def planned_total(tasks) -> float:
 
 
 def estimate_seconds(tasks, jobs=None) -> float:
-    return sum(planned_seconds(d) for d, *_ in tasks) / (jobs or os.cpu_count() or 1)
+    return sum(planned_seconds(t[0], t[2] if len(t) > 2 else "fast") for t in tasks) / (jobs or os.cpu_count() or 1)
 
 
 def estimate(tasks, jobs=None) -> tuple[float, float]:

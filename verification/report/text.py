@@ -17,7 +17,9 @@ __all__ = ["intro", "systems_paragraph", "fig1_caption", "cooling_intro", "cooli
            "deviation_intro", "smooth_rough_sentence", "large_systems_sentence", "se_sentence",
            "fig8_caption", "fig9_caption", "clock_caption", "g_paragraph", "mc_paragraph",
            "wp_theory_caption", "wp_simulation_caption", "wp_tc_caption", "discussion",
-           "LARGE_DENSE", "Z_FLAG"]
+           "LARGE_DENSE", "Z_FLAG", "gaussian_intro", "gaussian_gap_sentences", "gaussian_cumulant_sentences",
+           "gaussian_tr_caption", "gaussian_cumulant_caption", "gaussian_distribution_caption",
+           "wp_ratio_caption", "wp_ratio_sentence", "GAP_QUANTITIES"]
 
 LARGE_DENSE = ("2d_large", "3d_dense")
 #: a deviation of more than this many standard errors is named in the text
@@ -273,3 +275,121 @@ def discussion(dev, gt, hc, wp, sim, cross, mc) -> list[str]:
                f"from {int(sim['N_times_seeds'].iloc[0])} to {int(sim['N_times_seeds'].iloc[-1])}, at "
                f"{sim['wall_seconds'].iloc[-1]:.3g} s of run time for the largest.")
     return out
+
+
+# ---- what the Gaussian theory leaves out -----------------------------------------------------------
+#: the quantities of the gap table, as the text names them
+GAP_QUANTITIES = {"T": "T at A tau = {a:.3g}", "R": "R at A tau = {a:.3g}", "T/R late": "the late-time T/R against K",
+                  "F late": "the late-time decay prefactor F (fit of Eq. 19) against Eq. (18)"}
+
+
+def _case(r) -> str:
+    return f"{r['system']} at r = {r['r']:g}, beta = {r['beta']:g}"
+
+
+def gaussian_intro(systems: pd.DataFrame, left_out, rs, betas, late_samples, a_tau_max, a_tau_T) -> str:
+    """systems: rows (system, dimension, N, volume_fraction, seeds_ED, seeds_DSMC)."""
+    s = ("The theory assumes molecular chaos and uncorrelated Gaussian velocities and spins (Eq. 10). DSMC of "
+         "the homogeneous Enskog-Boltzmann equation (engine 'dsmc', the same collision rule and the Enskog "
+         "collision frequency with the scene's g(2a)) keeps molecular chaos exactly and drops only the "
+         "Gaussian assumption, so DSMC - theory is the non-Gaussian part and ED - DSMC the part of the "
+         "correlations and of the density (excluded volume beyond g(2a), clustering). Systems here: "
+         + "; ".join(f"{r.system} (D = {r.dimension}, N = {r.N}, volume fraction {r.volume_fraction:g}, "
+                     f"{_seeds(r.seeds_ED)} ED, {_seeds(r.seeds_DSMC)} DSMC)" for r in systems.itertuples())
+         + f", at r = {', '.join(f'{x:g}' for x in rs)} and beta = {', '.join(f'{b:g}' for b in betas)}, to "
+           f"A tau = {a_tau_max:g}. DSMC has the same N as ED (so finite-N effects are the same in both) and "
+           f"more seeds, since it costs far less.")
+    if left_out:
+        s += (" Not in this section at this scale, to keep its cost: " + ", ".join(left_out) + ".")
+    s += (f" Standard errors are over seeds; relative gaps a/b - 1 carry first-order propagated errors of both. "
+          f"T and R are compared at the sample nearest A tau = {a_tau_T:g}; the late-time T/R and F are "
+          f"per-seed means and fits over the last {late_samples} samples.")
+    return s
+
+
+def gaussian_gap_sentences(gaps: pd.DataFrame) -> list[str]:
+    """One sentence per quantity of the gap table, over all its cases."""
+    out = []
+    for q, words in GAP_QUANTITIES.items():
+        d = gaps[gaps["quantity"] == q]
+        if d.empty:
+            continue
+        a = float(d["A_tau"].median())
+        parts = []
+        for col, what in (("DSMC_minus_theory", "the non-Gaussian part, DSMC/theory - 1"),
+                          ("ED_minus_DSMC", "the part of correlations and density, ED/DSMC - 1")):
+            v = d[col]
+            i = v.abs().idxmax()
+            big = d[d[f"{col}_z"].abs() > Z_FLAG]
+            parts.append(f"{what}, lies between {_pct(float(v.min()))} and {_pct(float(v.max()))}; largest "
+                         f"{_pct(float(v[i]))} +- {_pct(float(d.loc[i, col + '_se']))} ({_case(d.loc[i])}); more "
+                         f"than {Z_FLAG:g} standard errors from zero in {len(big)} of {len(d)} cases"
+                         + (f" ({', '.join(_case(r) for _, r in big.iterrows())})" if 0 < len(big) <= 6 else ""))
+        out.append(f"{words.format(a=a)[0].upper()}{words.format(a=a)[1:]}: " + "; ".join(parts) + ".")
+    return out
+
+
+def gaussian_cumulant_sentences(cum: pd.DataFrame) -> list[str]:
+    out = []
+    for q in ("a20", "a02", "a11", "vw_alignment"):
+        d = cum[cum["cumulant"] == q]
+        if d.empty:
+            continue
+        g = float(d["gaussian"].iloc[0])
+        i = d["DSMC_minus_gaussian"].abs().idxmax()
+        j = d["ED_minus_DSMC"].abs().idxmax()
+        sig = d[d["DSMC_minus_gaussian_z"].abs() > Z_FLAG]
+        sig2 = d[d["ED_minus_DSMC_z"].abs() > Z_FLAG]
+        out.append(f"Late-time {q} (Gaussian value {g:.4g}): DSMC - Gaussian lies between "
+                   f"{float(d['DSMC_minus_gaussian'].min()):.4f} and {float(d['DSMC_minus_gaussian'].max()):.4f}, "
+                   f"largest {float(d.loc[i, 'DSMC_minus_gaussian']):.4f} +- {float(d.loc[i, 'DSMC_se']):.4f} "
+                   f"({_case(d.loc[i])}), more than {Z_FLAG:g} standard errors from zero in {len(sig)} of {len(d)} "
+                   f"cases; ED - DSMC is largest at {_case(d.loc[j])}, {float(d.loc[j, 'ED_minus_DSMC']):.4f} +- "
+                   f"{float(d.loc[j, 'ED_minus_DSMC_se']):.4f}, more than {Z_FLAG:g} standard errors in "
+                   f"{len(sig2)} of {len(d)} cases.")
+    return out
+
+
+def gaussian_tr_caption(system, N, seeds_ed, seeds_dsmc, rs, betas) -> str:
+    return (f"{system} (N = {N}, {_seeds(seeds_ed)} ED, {_seeds(seeds_dsmc)} DSMC): T / T_theory and R / R_theory "
+            f"(y) against A tau (x) for r = {', '.join(f'{r:g}' for r in rs)} (columns) and beta = "
+            f"{', '.join(f'{b:g}' for b in betas)} (colours); ED symbols with standard-error bars, DSMC lines with a "
+            f"one-standard-error band, the theory (Eqs. 15/21, exact) at 1. Bottom: the late-time T/R over K "
+            f"(y, left) and F over Eq. (18) (y, right) against beta (x), ED open, DSMC filled.")
+
+
+def gaussian_cumulant_caption(system, dim, rs) -> str:
+    qs = "a20, a02, a11" + (" and vw_alignment" if dim == 3 else "")
+    return (f"{system}: the cumulants {qs} (y) against A tau (x), rows r = {', '.join(f'{r:g}' for r in rs)}; ED "
+            f"symbols with standard-error bars, DSMC lines with a one-standard-error band; dashed: the value for "
+            f"independent Maxwellians (0, and 1/3 for vw_alignment).")
+
+
+def gaussian_distribution_caption(system, a_tau_last) -> str:
+    return (f"{system}: speed and spin densities in thermal units (y, log) against x = v/sqrt(2 T) or "
+            f"omega/sqrt(2 T_rot/I) (x) at the last sample (A tau about {a_tau_last:.3g}), seed 1 of each case; ED "
+            f"symbols, DSMC lines, the Maxwellian black. Empty bins are not drawn.")
+
+
+def wp_ratio_caption(p) -> str:
+    return (f"(d) the late-time T/R of rough disks (2D, volume fraction {p['rho']:g}, r = {p['r']:g}, beta = "
+            f"{p['beta']:g}, to A tau = {p['a_tau']:g}): its standard error over seeds (filled) and its deviation "
+            f"from K (open), both relative to K (y), against the CPU seconds of the runs (x), for the event-driven "
+            f"engine and DSMC as N x seeds grows. The deviation from K includes the non-Gaussian and the finite-N "
+            f"parts, so it levels off where the standard error no longer hides them.")
+
+
+def wp_ratio_sentence(df: pd.DataFrame) -> str:
+    mins = df.groupby("engine")["rel_standard_error"].min()
+    if len(mins) < 2 or not np.isfinite(mins).all():
+        return "The work-precision of T/R needs ensembles of at least 2 seeds of both engines."
+    target = float(mins.max())
+    cost = {e: float(df[(df["engine"] == e) & (df["rel_standard_error"] <= target)]["cpu_seconds"].min())
+            for e in ("ED", "DSMC")}
+    big = df.loc[df.groupby("engine")["N_times_seeds"].idxmax()].set_index("engine")
+    return (f"For a relative standard error of the late-time T/R of {target:.3g} (the smallest that both engines "
+            f"reached here) the event-driven engine needed {cost['ED']:.3g} CPU seconds and DSMC "
+            f"{cost['DSMC']:.3g} (a factor {cost['ED'] / cost['DSMC']:.3g}). At the largest N x seeds, T/R / K - 1 is "
+            f"{_pct(float(big.loc['ED', 'rel_deviation_from_K']))} +- {_pct(float(big.loc['ED', 'rel_standard_error']))} "
+            f"(ED) and {_pct(float(big.loc['DSMC', 'rel_deviation_from_K']))} +- "
+            f"{_pct(float(big.loc['DSMC', 'rel_standard_error']))} (DSMC).")

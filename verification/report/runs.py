@@ -1,0 +1,52 @@
+"""Runs with distributions: seed 1 of every ensemble of the section "What the Gaussian theory
+leaves out" is run with ``distributions=True`` (it also writes distributions.csv), before the
+ensembles themselves.
+
+One abstraction: :func:`run_distribution_tasks` runs such tasks in a pool of processes.  A
+run with distributions is the same run (the histograms do not touch the dynamics), and its
+folder holds what :func:`roughgas.ensemble.run_task` writes, so the ensemble then reuses it;
+a folder that already holds this very run with its distributions.csv is reused here, one of
+another scene, engine or code version is refused as in :func:`roughgas.ensemble.run_tasks`.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ...core.scene import scene_from_dict
+from ...core.trajectory import write_atomic
+from ...ensemble import CHECKPOINT, StaleResult, default_executor, task_status
+from ...runner import Runner
+
+__all__ = ["run_distribution_task", "run_distribution_tasks"]
+
+
+def run_distribution_task(scene_dict: dict, out_dir: str, engine: str = "fast", checkpoint_every=None) -> str:
+    out = Path(out_dir)
+    sc = scene_from_dict(scene_dict)
+    status, why = task_status(sc, out, engine)
+    if status == "done" and (out / "distributions.csv").exists():
+        return out_dir
+    if status == "stale":
+        raise StaleResult(f"{out}: {why}; use --force to rerun")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / CHECKPOINT).unlink(missing_ok=True)   # run from the start: the histograms begin at t = 0
+    write_atomic(out / "scene.toml", sc.to_toml())
+    traj = Runner(sc, out, engine=engine, distributions=True).run()
+    traj.write(out)
+    return out_dir
+
+
+def run_distribution_tasks(tasks, jobs=None) -> list[str]:
+    """Run (scene_dict, out_dir, engine, checkpoint_every) tasks with distributions."""
+    todo = [t for t in tasks if not (task_status(scene_from_dict(t[0]), t[1], t[2])[0] == "done"
+                                     and (Path(t[1]) / "distributions.csv").exists())]
+    if not todo:
+        return [t[1] for t in tasks]
+    if (jobs or 2) == 1 or len(todo) == 1:
+        for t in todo:
+            run_distribution_task(*t)
+    else:
+        with default_executor(jobs) as ex:
+            for f in [ex.submit(run_distribution_task, *t) for t in todo]:
+                f.result()
+    return [t[1] for t in tasks]
