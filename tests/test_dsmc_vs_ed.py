@@ -80,5 +80,11 @@ def test_dsmc_and_event_driven_agree_in_the_most_dilute_systems(dim, N):
 @pytest.mark.validation
 @pytest.mark.parametrize("dim,N", [(2, 4000), (3, 4096)])
 def test_dsmc_and_event_driven_agree_in_the_most_dilute_systems_long(dim, N):
-    """To T = 1e-3 (tens of collisions per particle, into the late-time ratio T/R = K)."""
+    """To T = 1e-3 (tens of collisions per particle, into the late-time ratio T/R = K).
+
+    Status when written: the 2D case FAILS.  ED's T rises above DSMC's as the gas cools, from
+    z ~ 2 near the middle of the run to z = 9.3 combined standard errors at the last samples
+    (N = 4000, 64 ED / 128 DSMC seeds).  Not explained yet; a candidate is velocity
+    correlations (shear modes) in a box of L ~ 560 diameters, larger than the instability
+    length at r = 0.9.  The 3D case was not run to the end."""
     _compare(dim, N, seeds_ed=64, seeds_dsmc=128, T_end=1e-3, resolution=0.005)
