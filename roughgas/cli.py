@@ -410,7 +410,8 @@ def cmd_report(args) -> int:
     from roughgas.verification.report import build_report
     try:
         build_report(args.scale, args.out, log=(lambda m: None) if args.quiet else
-                     (lambda m: print(m, file=sys.stderr)), jobs=args.jobs)
+                     (lambda m: print(m, file=sys.stderr)), jobs=args.jobs, force=args.force,
+                     progress=(not args.quiet) and sys.stderr.isatty())
     except (KeyboardInterrupt, Interrupted) as e:
         print(_interrupted_line(e, "runs", "rerun the same command to continue (finished runs "
                                 "are kept, interrupted ones resume from their checkpoints)"),
@@ -507,6 +508,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", default="report", help="output folder (default: report)")
     rp.add_argument("--jobs", type=_count, default=None, help=jobs_help)
     rp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    rp.add_argument("--force", action="store_true",
+                    help="rerun the kept runs of DIR/runs that another scene, engine or code "
+                         "version wrote (without it they are refused)")
     rp.set_defaults(func=cmd_report)
 
     h = sub.add_parser("hard-cases", help="run the hard-case catalogue; prints a table")

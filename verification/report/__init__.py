@@ -90,7 +90,8 @@ def _gaussian_section(plan: Plan, cache, doc, image, out):
               text.gaussian_distribution_caption(name, float(d["A_tau"].median())))
 
 
-def build_report(scale: str = "quick", out: str | Path = "report", log=print, jobs=None) -> Path:
+def build_report(scale: str = "quick", out: str | Path = "report", log=print, jobs=None,
+                 force: bool = False, progress: bool = False) -> Path:
     plan = make_plan(scale, out)
     S, out = plan.S, Path(out)
     (out / "fig").mkdir(parents=True, exist_ok=True)
@@ -107,9 +108,10 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
     # -- plan and run all simulation ensembles first (in parallel processes) --
     log(plan_message(plan, jobs))
     t0 = time.perf_counter()
-    run_distribution_tasks(distribution_tasks(plan), jobs=jobs)   # seed 1 of the Gaussian section
+    run_distribution_tasks(distribution_tasks(plan), jobs=jobs, force=force)   # seed 1 of the Gaussian section
     ratio_plan = wp_ratio_plan(out, S)   # run with the ensembles: one pool of processes
-    run_tasks(plan.tasks + [t for *_, ts, _ in ratio_plan for t in ts], jobs=jobs)
+    run_tasks(plan.tasks + [t for *_, ts, _ in ratio_plan for t in ts], jobs=jobs, force=force,
+              progress=progress)
     timings["simulation ensembles"] = time.perf_counter() - t0
     tables = data.ensemble_tables(plan, cache)
     dev = data.cached(cache, "deviations", lambda: data.deviation_table(plan, tables),
@@ -220,7 +222,7 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
     t0 = time.perf_counter()
     doc.h2("Pair correlation at contact and the collision rate")
     g_tasks, g_meta = contact_g_plan(out, scale, S.get("g_scale", 1.0))
-    run_tasks(g_tasks, jobs=jobs)
+    run_tasks(g_tasks, jobs=jobs, force=force, progress=progress)
     gt = data.cached(cache, "contact_g", lambda: data.contact_g_table(g_meta),
                      inputs=data.input_files(t[1] for t in g_tasks))
     doc.p(text.g_paragraph(gt))
@@ -264,7 +266,7 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
     doc.table(wp)
     wp_plan = wp_simulation_plan(out, S)
     for _, _, ts, _ in wp_plan:
-        run_tasks(ts, jobs=jobs)
+        run_tasks(ts, jobs=jobs, force=force, progress=progress)
     sim = data.cached(cache, "wp_simulation", lambda: data.wp_simulation_table(wp_plan),
                       inputs=data.input_files(t[1] for _, _, ts, _ in wp_plan for t in ts))
     image(figures.wp_simulation(out / "fig" / "wp_simulation.png", sim), text.wp_simulation_caption(WP_SIM))
@@ -278,7 +280,7 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
     outcomes = {}
     for tc, ts, _ in tc_plan:
         try:
-            run_tasks(ts, jobs=jobs)
+            run_tasks(ts, jobs=jobs, force=force, progress=progress)
             outcomes[tc] = "completed"
         except Exception as e:  # noqa: BLE001 -- collapse without t_c is a result, not a crash
             outcomes[tc] = type(e).__name__

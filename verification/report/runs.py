@@ -14,20 +14,24 @@ from pathlib import Path
 
 from ...core.scene import scene_from_dict
 from ...core.trajectory import write_atomic
-from ...ensemble import CHECKPOINT, StaleResult, default_executor, task_status
+from ...ensemble import CHECKPOINT, RUN_FILES, StaleResult, default_executor, task_status
 from ...runner import Runner
 
 __all__ = ["run_distribution_task", "run_distribution_tasks"]
 
 
-def run_distribution_task(scene_dict: dict, out_dir: str, engine: str = "fast", checkpoint_every=None) -> str:
+def run_distribution_task(scene_dict: dict, out_dir: str, engine: str = "fast", checkpoint_every=None,
+                          force: bool = False) -> str:
     out = Path(out_dir)
     sc = scene_from_dict(scene_dict)
     status, why = task_status(sc, out, engine)
     if status == "done" and (out / "distributions.csv").exists():
         return out_dir
     if status == "stale":
-        raise StaleResult(f"{out}: {why}; use --force to rerun")
+        if not force:
+            raise StaleResult(f"{out}: {why}; use --force to rerun")
+        for name in RUN_FILES:
+            (out / name).unlink(missing_ok=True)
     out.mkdir(parents=True, exist_ok=True)
     (out / CHECKPOINT).unlink(missing_ok=True)   # run from the start: the histograms begin at t = 0
     write_atomic(out / "scene.toml", sc.to_toml())
@@ -36,7 +40,7 @@ def run_distribution_task(scene_dict: dict, out_dir: str, engine: str = "fast", 
     return out_dir
 
 
-def run_distribution_tasks(tasks, jobs=None) -> list[str]:
+def run_distribution_tasks(tasks, jobs=None, force: bool = False) -> list[str]:
     """Run (scene_dict, out_dir, engine, checkpoint_every) tasks with distributions."""
     todo = [t for t in tasks if not (task_status(scene_from_dict(t[0]), t[1], t[2])[0] == "done"
                                      and (Path(t[1]) / "distributions.csv").exists())]
@@ -44,9 +48,9 @@ def run_distribution_tasks(tasks, jobs=None) -> list[str]:
         return [t[1] for t in tasks]
     if (jobs or 2) == 1 or len(todo) == 1:
         for t in todo:
-            run_distribution_task(*t)
+            run_distribution_task(*t, force=force)
     else:
         with default_executor(jobs) as ex:
-            for f in [ex.submit(run_distribution_task, *t) for t in todo]:
+            for f in [ex.submit(run_distribution_task, *t, force=force) for t in todo]:
                 f.result()
     return [t[1] for t in tasks]
