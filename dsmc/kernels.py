@@ -24,10 +24,7 @@ In both, g.n < 0: the pair approaches in the physics convention (n from particle
 """
 from __future__ import annotations
 
-import importlib.util
 import math
-import os
-import sys
 from pathlib import Path
 from typing import NamedTuple
 
@@ -38,7 +35,8 @@ from numba.extending import intrinsic
 
 from ..core.collision import LAWS
 from ..core.engine import Status
-from ..core.jit import JIT_OPTIONS as _JIT, cache_folder, jit, register_generated, VARIANT_PREFIX
+from ..core.jit import JIT_OPTIONS as _JIT, jit, load_variant
+from ..core.jit import variant_source as _variant_source
 
 __all__ = ["build", "COLLISION_FUNCTIONS", "next_u64", "uniform_mid", "uniform_index",
            "normal_2d", "normal_3d", "seed_state"]
@@ -245,44 +243,18 @@ TEMPLATE = Path(__file__).with_name(__templates__[0] + ".py")
 
 
 def variant_source(D: int, rotation: bool, law: str) -> str:
-    """The template with its flags set; refuses if a flag line is not found exactly once."""
-    text = TEMPLATE.read_text()
-    for name, value in {"THREE_D": D == 3, "ROT": rotation}.items():
-        line = f"{name} = False  # @flag"
-        if text.count(line) != 1:
-            raise RuntimeError(f"DSMC variant template {TEMPLATE}: the flag line '{line}' occurs "
-                               f"{text.count(line)} times, not once")
-        text = text.replace(line, f"{name} = {value}  # @flag")
-    line = 'LAW = "constant_restitution"  # @law'
-    if text.count(line) != 1:
-        raise RuntimeError(f"DSMC variant template {TEMPLATE}: the law line '{line}' is missing")
-    if law not in COLLISION_FUNCTIONS:
-        raise RuntimeError(f"unknown collision law {law!r}")
-    return text.replace(line, f"LAW = {law!r}  # @law")
+    """The template with its flags set (refuses if a flag line is not found exactly once)."""
+    return _variant_source(TEMPLATE, {"THREE_D": D == 3, "ROT": rotation}, law, COLLISION_FUNCTIONS)
 
 
 def build(D: int, rotation: bool, law: str = "constant_restitution") -> Kernels:
     """The DSMC loop of one (dimension, rotation, law), written from the template into the
-    numba cache folder as a module of its own, so numba caches its machine code on disk
-    (closures over compiled functions are recompiled in every process)."""
+    numba cache folder as a module of its own (:func:`roughgas.core.jit.load_variant`)."""
     key = (D, rotation, law)
     if key in _CACHE:
         return _CACHE[key]
-    text = variant_source(D, rotation, law)
-    template = __name__.rpartition(".")[0] + "._variant"
-    tag = f"dsmc_{D}{int(rotation)}_{law}"
-    folder = cache_folder(template)
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{VARIANT_PREFIX}{tag}.py"
-    if not path.exists() or path.read_text() != text:
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(text)
-        os.replace(tmp, path)
-    register_generated(path, template)
-    spec = importlib.util.spec_from_file_location(f"{VARIANT_PREFIX}{tag}", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
+    mod = load_variant(variant_source(*key), __name__.rpartition(".")[0] + "._variant",
+                       f"dsmc_{D}{int(rotation)}_{law}")
     kern = Kernels(run=mod.run, refresh=mod.refresh, schedule=mod.schedule)
     _CACHE[key] = kern
     return kern

@@ -27,17 +27,15 @@ receives a size-0 placeholder it never reads); the t_c model likewise.
 """
 from __future__ import annotations
 
-import importlib.util
 import math
-import os
-import sys
 from pathlib import Path
 from typing import NamedTuple
 
 from ..core import physics as P
 from ..core.collision import LAWS
 from ..core.engine import Status
-from ..core.jit import JIT_OPTIONS as _JIT, cache_folder, jit, register_generated, VARIANT_PREFIX
+from ..core.jit import JIT_OPTIONS as _JIT, jit, load_variant
+from ..core.jit import variant_source as _variant_source
 
 # The collision laws, compiled: the very functions of roughgas.core.physics that the reference
 # engine calls as Python (name -> (rough 2D, rough 3D, smooth 2D, smooth 3D)).
@@ -192,21 +190,9 @@ TEMPLATE = Path(__file__).with_name(__templates__[0] + ".py")
 
 
 def variant_source(D: int, rotation: bool, tc_model: bool, allpairs: bool, law: str) -> str:
-    """The template with its flags set; refuses if a flag line is not found exactly once."""
-    text = TEMPLATE.read_text()
-    flags = {"THREE_D": D == 3, "ROT": rotation, "TC": tc_model, "ALL": allpairs}
-    for name, value in flags.items():
-        line = f"{name} = False  # @flag"
-        if text.count(line) != 1:
-            raise RuntimeError(f"variant template {TEMPLATE}: the flag line '{line}' occurs "
-                               f"{text.count(line)} times, not once")
-        text = text.replace(line, f"{name} = {value}  # @flag")
-    line = 'LAW = "constant_restitution"  # @law'
-    if text.count(line) != 1:
-        raise RuntimeError(f"variant template {TEMPLATE}: the law line '{line}' is missing")
-    if law not in COLLISION_FUNCTIONS:
-        raise RuntimeError(f"unknown collision law {law!r}")
-    return text.replace(line, f"LAW = {law!r}  # @law")
+    """The template with its flags set (refuses if a flag line is not found exactly once)."""
+    return _variant_source(TEMPLATE, {"THREE_D": D == 3, "ROT": rotation, "TC": tc_model,
+                                      "ALL": allpairs}, law, COLLISION_FUNCTIONS)
 
 
 def build(D: int, rotation: bool, tc_model: bool, allpairs: bool,
@@ -216,20 +202,8 @@ def build(D: int, rotation: bool, tc_model: bool, allpairs: bool,
     key = (D, rotation, tc_model, allpairs, law)
     if key in _CACHE:
         return _CACHE[key]
-    text = variant_source(D, rotation, tc_model, allpairs, law)
     tag = "".join("1" if v else "0" for v in key[:4]) + f"_{law}"
-    folder = cache_folder(__name__.rpartition(".")[0] + "._variant")
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{VARIANT_PREFIX}{tag}.py"
-    if not path.exists() or path.read_text() != text:
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(text)
-        os.replace(tmp, path)
-    register_generated(path, __name__.rpartition(".")[0] + "._variant")
-    spec = importlib.util.spec_from_file_location(f"{VARIANT_PREFIX}{tag}", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
+    mod = load_variant(variant_source(*key), __name__.rpartition(".")[0] + "._variant", tag)
     kern = Kernels(run_events=mod.run_events, predict_all=mod.predict_all)
     _CACHE[key] = kern
     return kern

@@ -20,6 +20,7 @@ for other code in the same process.
 from __future__ import annotations
 
 import functools
+import importlib.util
 import os
 import sys
 from pathlib import Path
@@ -29,7 +30,8 @@ from numba.core import caching
 
 from . import sources
 
-__all__ = ["jit", "JIT_OPTIONS", "cache_root", "cache_folder", "VARIANT_PREFIX"]
+__all__ = ["jit", "JIT_OPTIONS", "cache_root", "cache_folder", "VARIANT_PREFIX", "variant_source",
+           "load_variant"]
 
 BOUNDSCHECK = bool(int(os.environ.get("ROUGHGAS_BOUNDSCHECK", "0") or 0))
 JIT_OPTIONS = dict(cache=True, _nrt=False, error_model="numpy", boundscheck=BOUNDSCHECK)
@@ -113,3 +115,42 @@ def jit(fn=None, **options):
     if fn is None:
         return lambda f: numba.njit(**opts)(f)
     return numba.njit(**opts)(fn)
+
+
+def variant_source(template: Path, flags: dict, law: str, laws) -> str:
+    """The text of a variant: ``template`` with each ``NAME = False  # @flag`` line set from
+    ``flags`` and the ``LAW = "constant_restitution"  # @law`` line set to ``law``.  Refuses
+    (RuntimeError) if a line is not found exactly once or the law is not in ``laws``: a
+    substitution that silently does not take place would compile the wrong physics."""
+    text = Path(template).read_text()
+    for name, value in flags.items():
+        line = f"{name} = False  # @flag"
+        if text.count(line) != 1:
+            raise RuntimeError(f"variant template {template}: the flag line '{line}' occurs "
+                               f"{text.count(line)} times, not once")
+        text = text.replace(line, f"{name} = {bool(value)}  # @flag")
+    line = 'LAW = "constant_restitution"  # @law'
+    if text.count(line) != 1:
+        raise RuntimeError(f"variant template {template}: the law line '{line}' is missing")
+    if law not in laws:
+        raise RuntimeError(f"unknown collision law {law!r}")
+    return text.replace(line, f"LAW = {law!r}  # @law")
+
+
+def load_variant(text: str, template_module: str, tag: str):
+    """Write a variant's text into the cache folder of its template, as a module of its own (so
+    that numba caches its machine code on disk; closures over compiled functions would be
+    recompiled in every process), and import it."""
+    folder = cache_folder(template_module)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{VARIANT_PREFIX}{tag}.py"
+    if not path.exists() or path.read_text() != text:
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    register_generated(path, template_module)
+    spec = importlib.util.spec_from_file_location(f"{VARIANT_PREFIX}{tag}", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
