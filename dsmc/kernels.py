@@ -35,7 +35,7 @@ from numba.extending import intrinsic
 
 from ..core.collision import LAWS
 from ..core.engine import Status
-from ..core.jit import JIT_OPTIONS as _JIT, jit, load_variant
+from ..core.jit import JIT_OPTIONS as _JIT, jit, load_variant  # noqa: F401 (_JIT: for the variants)
 from ..core.jit import variant_source as _variant_source
 
 __all__ = ["build", "COLLISION_FUNCTIONS", "next_u64", "uniform_mid", "uniform_index",

@@ -34,7 +34,7 @@ from typing import NamedTuple
 from ..core import physics as P
 from ..core.collision import LAWS
 from ..core.engine import Status
-from ..core.jit import JIT_OPTIONS as _JIT, jit, load_variant
+from ..core.jit import JIT_OPTIONS as _JIT, jit, load_variant  # noqa: F401 (_JIT: for the variants)
 from ..core.jit import variant_source as _variant_source
 
 # The collision laws, compiled: the very functions of roughgas.core.physics that the reference

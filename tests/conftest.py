@@ -1,5 +1,6 @@
 """Shared test configuration: the hypothesis profile and the one scaled-error helper."""
 import os
+import subprocess
 
 import numpy as np
 from hypothesis import HealthCheck, settings
@@ -19,3 +20,23 @@ def rel_err(actual, expected):
     with np.errstate(divide="ignore", invalid="ignore"):
         r = np.where(e != 0, np.abs(a - e) / np.abs(e), np.where(a == 0, 0.0, np.inf))
     return float(np.max(r)) if r.size else 0.0
+
+
+def stderr_on_a_terminal(cmd, timeout=120):
+    """Run cmd with its stderr on a pseudo-terminal (as a user sees it): (return code, text)."""
+    import pty
+    master, slave = pty.openpty()
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=slave, text=True)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:
+            break
+        if not data:
+            break
+        chunks.append(data.decode(errors="replace"))
+    p.communicate(timeout=timeout)
+    os.close(master)
+    return p.returncode, "".join(chunks)

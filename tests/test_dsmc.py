@@ -3,7 +3,6 @@ frequency, reproducibility across chunk and checkpoint boundaries, and the gap t
 theory where it is known.  The long statistical checks are behind ``-m validation``."""
 import copy
 import math
-import os
 import subprocess
 import sys
 

@@ -2,7 +2,6 @@
 folder) and asserts the exit code, the single line on stderr, and that nothing is left behind or
 that a stale result was not reused."""
 import json
-import math
 import os
 import signal
 import subprocess
@@ -14,8 +13,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from conftest import stderr_on_a_terminal
 from roughgas.cli import build_parser, estimated_collisions_per_particle, main
-from roughgas.core.scene import Scene, load_scene, scene_from_dict
+from roughgas.core.scene import load_scene, scene_from_dict
 from roughgas.engines import ENGINES
 from roughgas.runner import Runner
 
@@ -409,23 +409,7 @@ def test_scene_shows_the_theory_constants_and_the_cost(tmp_path, capsys):
 
 
 def test_progress_of_an_ensemble_on_a_terminal(tmp_path):
-    import pty
-    master, slave = pty.openpty()
-    p = subprocess.Popen([sys.executable, "-m", "roughgas", "run", "--seeds", "1-2", "--jobs", "1",
-                          "--out", str(tmp_path / "p"), *TINY], stdout=subprocess.PIPE,
-                         stderr=slave, text=True)
-    os.close(slave)
-    chunks = []
-    while True:
-        try:
-            data = os.read(master, 4096)
-        except OSError:
-            break
-        if not data:
-            break
-        chunks.append(data.decode(errors="replace"))
-    p.communicate(timeout=120)
-    os.close(master)
-    text = "".join(chunks)
-    assert p.returncode == 0
+    rc, text = stderr_on_a_terminal([sys.executable, "-m", "roughgas", "run", "--seeds", "1-2",
+                                     "--jobs", "1", "--out", str(tmp_path / "p"), *TINY])
+    assert rc == 0
     assert "0 of 2 runs done" in text and "1 of 2 runs done" in text and "s left" in text

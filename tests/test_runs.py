@@ -1,7 +1,6 @@
 """Runs users can trust: interrupt and resume bit for bit, checkpoints, ensembles, sweeps,
 progress, clear errors that lose nothing."""
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -11,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from conftest import stderr_on_a_terminal
 from roughgas.cli import main
 
 SMALL = ["--set", "particles=300", "--set", "stop.temperature=0.05"]
@@ -187,25 +187,10 @@ def test_unwritable_output_and_bad_sweep_are_one_line_errors(tmp_path, capsys):
 
 
 def test_progress_line_on_a_terminal_only(tmp_path):
-    import pty
-    master, slave = pty.openpty()
-    p = subprocess.Popen([sys.executable, "-m", "roughgas", "run", "--out", str(tmp_path / "p"),
-                          "--set", "particles=3000", "--set", "stop.temperature=1e-4"],
-                         stdout=subprocess.PIPE, stderr=slave, text=True)
-    os.close(slave)
-    chunks = []
-    while True:
-        try:
-            data = os.read(master, 4096)
-        except OSError:
-            break
-        if not data:
-            break
-        chunks.append(data.decode(errors="replace"))
-    p.wait()
-    os.close(master)
-    seen = "".join(chunks)
-    assert p.returncode == 0
+    rc, seen = stderr_on_a_terminal([sys.executable, "-m", "roughgas", "run", "--out",
+                                     str(tmp_path / "p"), "--set", "particles=3000",
+                                     "--set", "stop.temperature=1e-4"])
+    assert rc == 0
     assert "collisions/s" in seen and "left" in seen
     q = subprocess.run([sys.executable, "-m", "roughgas", "run", "--out", str(tmp_path / "q"),
                         *SMALL], capture_output=True, text=True)

@@ -169,7 +169,7 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
                                                         [t[0] for t in th_q], ylim)))
 
     # -- Figs. 8-9 (their theory curves count in the solver spread stated with Figs. 2-7) --
-    dimm, Nm = S["3d_medium"][0], S["3d_medium"][1]
+    Nm = S["3d_medium"][1]
     a_grid9 = np.logspace(-2.5, 5, 150)
     c8 = theory.constants(3, 0.6, -0.9)
     cv8 = data.theory_curves(3, 0.6, -0.9, a_grid9 / c8.A)

@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from ... import theory
 from ...fast.engine import CELL_OCCUPANCY
