@@ -611,6 +611,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Coulomb friction mu of Walton's law (default: none, the paper's model)")
     b.add_argument("--repeat", type=_count, default=1, help="runs per case; the median is reported")
     b.add_argument("--json", action="store_true", help="print only the JSON lines")
+    b.add_argument("--scaling", action="store_true",
+                   help="collisions/s and bytes per particle against N (10^3 to 10^7), 2D and 3D at "
+                        "volume fractions 0.01 and 0.25: a table and a PNG (roughgas.bench.scaling)")
+    b.add_argument("--scaling-out", default="bench-scaling", metavar="DIR",
+                   help="folder of the --scaling table (scaling.csv) and figure (scaling.png)")
     b.set_defaults(func=cmd_bench)
 
     rp = sub.add_parser("report", help="the verification report (report.md, report.html, figures)")
