@@ -13,7 +13,7 @@ from numba import njit
 from roughgas.fast.kernels import (COLLISION_FUNCTIONS, INF, KIND_COLLISION, KIND_HORIZON,
                                    REACHED_TIME, REACHED_COLLISIONS, NO_EVENTS, C_COLL, C_CROSS,
                                    C_HORIZON, C_RESCAN, C_CLAMP, C_TC, C_SLIDING, LAW_COUNTS,
-                                   LAW_NCOEF, _JIT, advance,
+                                   LAW_NCOEF, _JIT, advance, R, XO, VO, CO, IR,
                                    contact_time_2d, contact_time_3d, image_count, image_shift,
                                    tree_build, tree_update)
 
@@ -44,47 +44,51 @@ def neighbour_cell(c, o, nside):
 
 
 @njit(inline="always", **_JIT)
-def pair_time(si, i, j, kx, ky, kz, x, v, clock, partner, L):
+def pair_time(si, i, j, kx, ky, kz, rec, partner, L):
     """Contact time of i (its state si, read once per scan: x, v, clock, partner) and j at
-    the image shift (kx, ky, kz) L."""
+    the image shift (kx, ky, kz) L; j's x, v and clock are one record of rec (one cache line)."""
     skip = si[7] == j and partner[j] == i
+    b = j * R
     if THREE_D:
         return contact_time_3d(si[0], si[1], si[2], si[3], si[4], si[5], si[6],
-                               x[0, j], x[1, j], x[2, j], v[0, j], v[1, j], v[2, j], clock[j],
+                               rec[b + XO], rec[b + XO + 1], rec[b + XO + 2], rec[b + VO],
+                               rec[b + VO + 1], rec[b + VO + 2], rec[b + CO],
                                kx * L, ky * L, kz * L, skip)
     return contact_time_2d(si[0], si[1], si[3], si[4], si[6],
-                           x[0, j], x[1, j], v[0, j], v[1, j], clock[j], kx * L, ky * L, skip)
+                           rec[b + XO], rec[b + XO + 1], rec[b + VO], rec[b + VO + 1],
+                           rec[b + CO], kx * L, ky * L, skip)
 
 
 @njit(**_JIT)
-def scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head, nxt,
-         nside, L, N):
+def scan(i, now, slab_dim, slab_sign, rec, partner, img, cell, head, nxt, nside, L, N):
     """Earliest event of particle i: (time, partner, kind).  slab_dim < 0: all neighbour
     cells; otherwise only the cells on side slab_sign of dimension slab_dim (a crossing)."""
     tbest = INF
     jbest = -1
     kbest = KIND_COLLISION
     # particle i's state, read once (the compiler reloaded it for every neighbour: 6 %)
-    si = (x[0, i], x[1, i], x[2, i] if THREE_D else 0.0, v[0, i], v[1, i],
-          v[2, i] if THREE_D else 0.0, clock[i], partner[i])
+    bi = i * R
+    si = (rec[bi + XO], rec[bi + XO + 1], rec[bi + XO + 2] if THREE_D else 0.0, rec[bi + VO],
+          rec[bi + VO + 1], rec[bi + VO + 2] if THREE_D else 0.0, rec[bi + CO], partner[i])
     if ALL:
         for j in range(N):
             if j == i:
                 continue
-            kxf = image_count((x[0, i] + v[0, i] * (now - clock[i])) -
-                              (x[0, j] + v[0, j] * (now - clock[j])), L)
-            kyf = image_count((x[1, i] + v[1, i] * (now - clock[i])) -
-                              (x[1, j] + v[1, j] * (now - clock[j])), L)
+            bj = j * R
+            kxf = image_count((rec[bi + XO] + rec[bi + VO] * (now - rec[bi + CO])) -
+                              (rec[bj + XO] + rec[bj + VO] * (now - rec[bj + CO])), L)
+            kyf = image_count((rec[bi + XO + 1] + rec[bi + VO + 1] * (now - rec[bi + CO])) -
+                              (rec[bj + XO + 1] + rec[bj + VO + 1] * (now - rec[bj + CO])), L)
             kzf = 0.0
             if THREE_D:
-                kzf = image_count((x[2, i] + v[2, i] * (now - clock[i])) -
-                                  (x[2, j] + v[2, j] * (now - clock[j])), L)
-            t = pair_time(si, i, j, kxf, kyf, kzf, x, v, clock, partner, L)
-            dvx = v[0, i] - v[0, j]
-            dvy = v[1, i] - v[1, j]
+                kzf = image_count((rec[bi + XO + 2] + rec[bi + VO + 2] * (now - rec[bi + CO])) -
+                                  (rec[bj + XO + 2] + rec[bj + VO + 2] * (now - rec[bj + CO])), L)
+            t = pair_time(si, i, j, kxf, kyf, kzf, rec, partner, L)
+            dvx = rec[bi + VO] - rec[bj + VO]
+            dvy = rec[bi + VO + 1] - rec[bj + VO + 1]
             dv2 = dvx * dvx + dvy * dvy
             if THREE_D:
-                dvz = v[2, i] - v[2, j]
+                dvz = rec[bi + VO + 2] - rec[bj + VO + 2]
                 dv2 = dv2 + dvz * dvz
             h = now + (0.5 * L - 1.0) / math.sqrt(dv2) if dv2 > 0.0 else INF
             kind = KIND_COLLISION
@@ -97,9 +101,9 @@ def scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head, nxt
     cx = cell[0, i]
     cy = cell[1, i]
     cz = cell[2, i] if THREE_D else 0
-    ix = img[0, i]
-    iy = img[1, i]
-    iz = img[2, i] if THREE_D else 0
+    ix = img[i * IR]
+    iy = img[i * IR + 1]
+    iz = img[i * IR + 2] if THREE_D else 0
     # the offsets of the cells to scan in each dimension: all three, or the one slab side
     lx = slab_sign if slab_dim == 0 else -1
     hx = slab_sign if slab_dim == 0 else 1
@@ -118,10 +122,10 @@ def scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head, nxt
                 j = head[row + nx]
                 while j >= 0:
                     if j != i:
-                        kx = float(img[0, j] - ix + wx)
-                        ky = float(img[1, j] - iy + wy)
-                        kz = float(img[2, j] - iz + wz) if THREE_D else 0.0
-                        t = pair_time(si, i, j, kx, ky, kz, x, v, clock, partner, L)
+                        kx = float(img[j * IR] - ix + wx)
+                        ky = float(img[j * IR + 1] - iy + wy)
+                        kz = float(img[j * IR + 2] - iz + wz) if THREE_D else 0.0
+                        t = pair_time(si, i, j, kx, ky, kz, rec, partner, L)
                         better = (t < tbest) | ((t == tbest) & (j < jbest))
                         tbest = t if better else tbest
                         jbest = j if better else jbest
@@ -129,17 +133,18 @@ def scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head, nxt
     return tbest, jbest, kbest
 
 @njit(**_JIT)
-def crossing(i, now, x, v, clock, img, cell, w, L):
+def crossing(i, now, rec, img, cell, w, L):
     """Time and code (2 d + (v > 0)) of particle i leaving its cell."""
     tbest = INF
     code = -1
+    b = i * R
     for d in range(D):
-        vd = v[d, i]
+        vd = rec[b + VO + d]
         if vd > 0.0:
-            t = clock[i] + ((cell[d, i] + 1) * w + img[d, i] * L - x[d, i]) / vd
+            t = rec[b + CO] + ((cell[d, i] + 1) * w + img[i * IR + d] * L - rec[b + XO + d]) / vd
             c = 2 * d + 1
         elif vd < 0.0:
-            t = clock[i] + (cell[d, i] * w + img[d, i] * L - x[d, i]) / vd
+            t = rec[b + CO] + (cell[d, i] * w + img[i * IR + d] * L - rec[b + XO + d]) / vd
             c = 2 * d
         else:
             continue
@@ -150,13 +155,13 @@ def crossing(i, now, x, v, clock, img, cell, w, L):
     return tbest, code
 
 @njit(**_JIT)
-def predict(i, now, slab_dim, slab_sign, full, with_crossing, x, v, clock, partner, img,
+def predict(i, now, slab_dim, slab_sign, full, with_crossing, rec, partner, img,
             cell, head, nxt, nside, w, L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross):
     """Particle i's earliest pair event: after a full scan, the scan's result; after a slab
     scan (a crossing), the slab's best if it comes before the one i has (same tie rule as the
     scan: the lower partner index).  If asked (after a collision, at the start), also its next
     cell crossing.  The caller updates the event tree."""
-    t, j, kind = scan(i, now, slab_dim, slab_sign, x, v, clock, partner, img, cell, head,
+    t, j, kind = scan(i, now, slab_dim, slab_sign, rec, partner, img, cell, head,
                       nxt, nside, L, N)
     if full or (j >= 0 and (t < tpair[i] or (t == tpair[i] and j < ppair[i]))):
         tpair[i] = t
@@ -164,16 +169,18 @@ def predict(i, now, slab_dim, slab_sign, full, with_crossing, x, v, clock, partn
         kpair[i] = kind
         cpair[i] = ev[j] if j >= 0 else 0
     if with_crossing and not ALL:
-        tc_, code = crossing(i, now, x, v, clock, img, cell, w, L)
+        tc_, code = crossing(i, now, rec, img, cell, w, L)
         tcross[i] = tc_
         ccross[i] = code
 
 @njit(**_JIT)
-def collide_pair(i, j, t, x, v, spin, clock, partner, last, img, cell, w, L, coef, tc, cnt):
-    xi0 = advance(x[0, i], v[0, i], t - clock[i], L)
-    xi1 = advance(x[1, i], v[1, i], t - clock[i], L)
-    xj0 = advance(x[0, j], v[0, j], t - clock[j], L)
-    xj1 = advance(x[1, j], v[1, j], t - clock[j], L)
+def collide_pair(i, j, t, rec, spin, partner, last, img, cell, w, L, coef, tc, cnt):
+    bi = i * R
+    bj = j * R
+    xi0 = advance(rec[bi + XO], rec[bi + VO], t - rec[bi + CO], L)
+    xi1 = advance(rec[bi + XO + 1], rec[bi + VO + 1], t - rec[bi + CO], L)
+    xj0 = advance(rec[bj + XO], rec[bj + VO], t - rec[bj + CO], L)
+    xj1 = advance(rec[bj + XO + 1], rec[bj + VO + 1], t - rec[bj + CO], L)
     d0 = xi0 - xj0
     d1 = xi1 - xj1
     d0 = d0 + image_shift(d0, L)
@@ -183,8 +190,8 @@ def collide_pair(i, j, t, x, v, spin, clock, partner, last, img, cell, w, L, coe
     xj2 = 0.0
     d2 = 0.0
     if THREE_D:
-        xi2 = advance(x[2, i], v[2, i], t - clock[i], L)
-        xj2 = advance(x[2, j], v[2, j], t - clock[j], L)
+        xi2 = advance(rec[bi + XO + 2], rec[bi + VO + 2], t - rec[bi + CO], L)
+        xj2 = advance(rec[bj + XO + 2], rec[bj + VO + 2], t - rec[bj + CO], L)
         d2 = xi2 - xj2
         d2 = d2 + image_shift(d2, L)
         norm2 = norm2 + d2 * d2
@@ -199,48 +206,49 @@ def collide_pair(i, j, t, x, v, spin, clock, partner, last, img, cell, w, L, coe
             k = 1
             cnt[C_TC] += 1
     cn, eta, cw = coef[k, 0], coef[k, 1], coef[k, 2]
+    vi0, vi1, vj0, vj1 = rec[bi + VO], rec[bi + VO + 1], rec[bj + VO], rec[bj + VO + 1]
     if THREE_D:
+        vi2, vj2 = rec[bi + VO + 2], rec[bj + VO + 2]
         if ROT:
             if FRICTION_ARGS:
-                o = collide_3d(n0, n1, n2, v[0, i], v[1, i], v[2, i], v[0, j], v[1, j],
-                               v[2, j], spin[0, i], spin[1, i], spin[2, i], spin[0, j],
+                o = collide_3d(n0, n1, n2, vi0, vi1, vi2, vj0, vj1, vj2,
+                               spin[0, i], spin[1, i], spin[2, i], spin[0, j],
                                spin[1, j], spin[2, j], cn, eta, cw, coef[k, 3], coef[k, 4], 0.5)
             else:
-                o = collide_3d(n0, n1, n2, v[0, i], v[1, i], v[2, i], v[0, j], v[1, j],
-                               v[2, j], spin[0, i], spin[1, i], spin[2, i], spin[0, j],
+                o = collide_3d(n0, n1, n2, vi0, vi1, vi2, vj0, vj1, vj2,
+                               spin[0, i], spin[1, i], spin[2, i], spin[0, j],
                                spin[1, j], spin[2, j], cn, eta, cw, 0.5)
             if COUNTED:
                 cnt[C_SLIDING] += o[12]
             spin[0, i], spin[1, i], spin[2, i] = o[6], o[7], o[8]
             spin[0, j], spin[1, j], spin[2, j] = o[9], o[10], o[11]
-            v[0, i], v[1, i], v[2, i], v[0, j], v[1, j], v[2, j] = o[0], o[1], o[2], o[3], o[4], o[5]
         else:
-            o = collide_smooth_3d(n0, n1, n2, v[0, i], v[1, i], v[2, i],
-                                  v[0, j], v[1, j], v[2, j], cn)
-            v[0, i], v[1, i], v[2, i], v[0, j], v[1, j], v[2, j] = o[0], o[1], o[2], o[3], o[4], o[5]
-        x[2, i] = xi2
-        x[2, j] = xj2
+            o = collide_smooth_3d(n0, n1, n2, vi0, vi1, vi2, vj0, vj1, vj2, cn)
+        rec[bi + VO], rec[bi + VO + 1], rec[bi + VO + 2] = o[0], o[1], o[2]
+        rec[bj + VO], rec[bj + VO + 1], rec[bj + VO + 2] = o[3], o[4], o[5]
+        rec[bi + XO + 2] = xi2
+        rec[bj + XO + 2] = xj2
     else:
         if ROT:
             if FRICTION_ARGS:
-                o2 = collide_2d(n0, n1, v[0, i], v[1, i], v[0, j], v[1, j], spin[0, i],
+                o2 = collide_2d(n0, n1, vi0, vi1, vj0, vj1, spin[0, i],
                                 spin[0, j], cn, eta, cw, coef[k, 3], coef[k, 4], 0.5)
             else:
-                o2 = collide_2d(n0, n1, v[0, i], v[1, i], v[0, j], v[1, j], spin[0, i],
+                o2 = collide_2d(n0, n1, vi0, vi1, vj0, vj1, spin[0, i],
                                 spin[0, j], cn, eta, cw, 0.5)
             if COUNTED:
                 cnt[C_SLIDING] += o2[6]
-            v[0, i], v[1, i], v[0, j], v[1, j] = o2[0], o2[1], o2[2], o2[3]
+            rec[bi + VO], rec[bi + VO + 1], rec[bj + VO], rec[bj + VO + 1] = o2[0], o2[1], o2[2], o2[3]
             spin[0, i], spin[0, j] = o2[4], o2[5]
         else:
-            o3 = collide_smooth_2d(n0, n1, v[0, i], v[1, i], v[0, j], v[1, j], cn)
-            v[0, i], v[1, i], v[0, j], v[1, j] = o3[0], o3[1], o3[2], o3[3]
-    x[0, i] = xi0
-    x[1, i] = xi1
-    x[0, j] = xj0
-    x[1, j] = xj1
-    clock[i] = t
-    clock[j] = t
+            o3 = collide_smooth_2d(n0, n1, vi0, vi1, vj0, vj1, cn)
+            rec[bi + VO], rec[bi + VO + 1], rec[bj + VO], rec[bj + VO + 1] = o3[0], o3[1], o3[2], o3[3]
+    rec[bi + XO] = xi0
+    rec[bi + XO + 1] = xi1
+    rec[bj + XO] = xj0
+    rec[bj + XO + 1] = xj1
+    rec[bi + CO] = t
+    rec[bj + CO] = t
     partner[i] = j
     partner[j] = i
     if TC:
@@ -249,7 +257,7 @@ def collide_pair(i, j, t, x, v, spin, clock, partner, last, img, cell, w, L, coe
     if not ALL:
         for p in (i, j):
             for d in range(D):  # image counter consistent with the cell bookkeeping
-                img[d, p] = int(math.floor((x[d, p] - (cell[d, p] + 0.5) * w) / L + 0.5))
+                img[p * IR + d] = int(math.floor((rec[p * R + XO + d] - (cell[d, p] + 0.5) * w) / L + 0.5))
 
 @njit(**_JIT)
 def move_cell(i, code, img, cell, head, nxt, prv, nside):
@@ -268,12 +276,12 @@ def move_cell(i, code, img, cell, head, nxt, prv, nside):
         cell[d, i] += 1
         if cell[d, i] >= nside:
             cell[d, i] = 0
-            img[d, i] += 1
+            img[i * IR + d] += 1
     else:
         cell[d, i] -= 1
         if cell[d, i] < 0:
             cell[d, i] = nside - 1
-            img[d, i] -= 1
+            img[i * IR + d] -= 1
     c_new = (cell[2, i] * nside + cell[1, i]) * nside + cell[0, i] if THREE_D else \
         cell[1, i] * nside + cell[0, i]
     prv[i] = -1
@@ -284,12 +292,12 @@ def move_cell(i, code, img, cell, head, nxt, prv, nside):
     return d, 1 if up else -1
 
 @njit(**_JIT)
-def run_events(t_limit, max_coll, now, x, v, spin, clock, partner, last, img, cell, head,
+def run_events(t_limit, max_coll, now, rec, spin, partner, last, img, cell, head,
                nxt, prv, nside, w, L, coef, tc, ev, tpair, ppair, cpair, kpair, tcross, ccross,
                tt, tw, cnt, log_i, log_j, log_t, ncoll, t_last_coll):
     """Carry out events with time < t_limit until ncoll[0] reaches max_coll.
     now[0]: time of the last event; t_last_coll[0]: of the last collision."""
-    N = x.shape[1]
+    N = partner.shape[0]
     while True:
         t = tt[1]
         if t == INF:
@@ -302,7 +310,7 @@ def run_events(t_limit, max_coll, now, x, v, spin, clock, partner, last, img, ce
             cnt[C_CROSS] += 1
             now[0] = t
             sd, ss = move_cell(a, ccross[a], img, cell, head, nxt, prv, nside)
-            predict(a, t, sd, ss, False, True, x, v, clock, partner, img, cell, head, nxt,
+            predict(a, t, sd, ss, False, True, rec, partner, img, cell, head, nxt,
                     nside, w, L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
             tree_update(a, tt, tw, tpair, ppair, kpair, tcross)
             continue
@@ -314,7 +322,7 @@ def run_events(t_limit, max_coll, now, x, v, spin, clock, partner, last, img, ce
                 now[0] = t
             else:
                 cnt[C_RESCAN] += 1
-            predict(a, now[0] if now[0] > t else t, -1, 0, True, False, x, v, clock, partner,
+            predict(a, now[0] if now[0] > t else t, -1, 0, True, False, rec, partner,
                     img, cell, head, nxt, nside, w, L, N, ev, tpair, ppair, cpair, kpair,
                     tcross, ccross)
             tree_update(a, tt, tw, tpair, ppair, kpair, tcross)
@@ -323,7 +331,7 @@ def run_events(t_limit, max_coll, now, x, v, spin, clock, partner, last, img, ce
         if t < t_last_coll[0]:
             t = t_last_coll[0]
             cnt[C_CLAMP] += 1
-        collide_pair(a, b, t, x, v, spin, clock, partner, last, img, cell, w, L, coef, tc, cnt)
+        collide_pair(a, b, t, rec, spin, partner, last, img, cell, w, L, coef, tc, cnt)
         ev[a] += 1
         ev[b] += 1
         now[0] = t
@@ -335,9 +343,9 @@ def run_events(t_limit, max_coll, now, x, v, spin, clock, partner, last, img, ce
             log_t[k] = t
         ncoll[0] = k + 1
         cnt[C_COLL] += 1
-        predict(a, t, -1, 0, True, True, x, v, clock, partner, img, cell, head, nxt, nside, w,
+        predict(a, t, -1, 0, True, True, rec, partner, img, cell, head, nxt, nside, w,
                 L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
-        predict(b, t, -1, 0, True, True, x, v, clock, partner, img, cell, head, nxt, nside, w,
+        predict(b, t, -1, 0, True, True, rec, partner, img, cell, head, nxt, nside, w,
                 L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
         tree_update(a, tt, tw, tpair, ppair, kpair, tcross)
         tree_update(b, tt, tw, tpair, ppair, kpair, tcross)
@@ -346,10 +354,10 @@ def run_events(t_limit, max_coll, now, x, v, spin, clock, partner, last, img, ce
 
 
 @njit(**_JIT)
-def predict_all(now, x, v, clock, partner, img, cell, head, nxt, nside, w, L, ev, tpair,
+def predict_all(now, rec, partner, img, cell, head, nxt, nside, w, L, ev, tpair,
                 ppair, cpair, kpair, tcross, ccross, tt, tw):
-    N = x.shape[1]
+    N = partner.shape[0]
     for i in range(N):
-        predict(i, now, -1, 0, True, True, x, v, clock, partner, img, cell, head, nxt, nside,
+        predict(i, now, -1, 0, True, True, rec, partner, img, cell, head, nxt, nside,
                 w, L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
     tree_build(tt, tw, tpair, ppair, kpair, tcross)

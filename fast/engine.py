@@ -27,17 +27,28 @@ __all__ = ["FastEngine", "FastState", "CELL_OCCUPANCY"]
 CELL_OCCUPANCY = float(os.environ.get("ROUGHGAS_CELL_OCCUPANCY", "0.2"))
 
 
+def aligned(n: int, dtype, fill, align: int = 64) -> np.ndarray:
+    """A 1-D array of n entries whose data start on an align-byte boundary (a particle record
+    then lies in one cache line)."""
+    dtype = np.dtype(dtype)
+    buf = np.empty(n * dtype.itemsize + align, np.uint8)
+    off = (-buf.ctypes.data) % align
+    a = buf[off:off + n * dtype.itemsize].view(dtype)
+    a[:] = fill
+    return a
+
+
 @dataclass
 class FastState:
     """Every array of a run, event queue included (what a checkpoint holds).  i32 indices and
-    counters fit (N < 2^31)."""
-    x: np.ndarray        # (D, N) positions, valid at clock, in [0, L)
-    v: np.ndarray        # (D, N) velocities
+    counters fit (N < 2^31).  x, v, clock and img are views (D, N), (D, N), (N,), (D, N) of the
+    packed arrays rec and imgs."""
+    rec: np.ndarray      # (N K.R,) particle records: x (valid at the clock, in [0, L)), v, and
+    #                      the clock (time of the particle's last collision, the delayed update)
     spin: np.ndarray     # (1 or 3, N) with rotation, else a size-0 placeholder never read
-    clock: np.ndarray    # (N,) time of each particle's last collision (delayed update)
     partner: np.ndarray  # (N,) last partner, -1 for none
     last: np.ndarray     # (N,) the t_c model's last collision times, else size 0
-    img: np.ndarray      # (D, N) image counters of the cell bookkeeping
+    imgs: np.ndarray     # (N K.IR,) image counters of the cell bookkeeping
     cell: np.ndarray     # (3, N) cell coordinates
     head: np.ndarray     # (cells,) linked cells: first particle of each cell,
     nxt: np.ndarray      # (N,) next and
@@ -55,6 +66,46 @@ class FastState:
     ncoll: np.ndarray    # (1,) pair collisions since the quench
     now: np.ndarray      # (1,) time of the last event
     t_last: np.ndarray   # (1,) time of the last collision
+
+    def _rows(self):
+        return self.rec.reshape(-1, K.R)
+
+    @property
+    def x(self) -> np.ndarray:
+        return self._rows()[:, K.XO:K.XO + self.img_dim].T
+
+    @x.setter
+    def x(self, value):
+        self.x[...] = value
+
+    @property
+    def v(self) -> np.ndarray:
+        return self._rows()[:, K.VO:K.VO + self.img_dim].T
+
+    @v.setter
+    def v(self, value):
+        self.v[...] = value
+
+    @property
+    def clock(self) -> np.ndarray:
+        return self._rows()[:, K.CO]
+
+    @clock.setter
+    def clock(self, value):
+        self.clock[...] = value
+
+    @property
+    def img(self) -> np.ndarray:
+        return self.imgs.reshape(-1, K.IR)[:, :self.img_dim].T
+
+    @img.setter
+    def img(self, value):
+        self.img[...] = value
+
+    @property
+    def img_dim(self) -> int:
+        """The dimension (the particle record does not say it): 1 spin component in 2D."""
+        return 2 if self.spin.shape[0] == 1 else 3
 
 
 class FastEngine(Engine):
@@ -90,11 +141,11 @@ class FastEngine(Engine):
         i64, i32 = np.int64, np.int32
         ns = 1 if D == 2 else 3
         return FastState(
-            x=np.zeros((D, N)), v=np.zeros((D, N)),
+            rec=aligned(N * K.R, np.float64, 0.0),
             spin=np.zeros((ns, N) if self.effects.rotation else (ns, 0)),
-            clock=np.zeros(N), partner=np.full(N, -1, i32),
+            partner=np.full(N, -1, i32),
             last=np.full(N if self.effects.contact_time_model else 0, -math.inf),
-            img=np.zeros((D, N), i32), cell=np.zeros((3, N), i32),
+            imgs=aligned(N * K.IR, i32, 0), cell=np.zeros((3, N), i32),
             head=np.full(self.nside ** D, -1, i32), nxt=np.full(N, -1, i32),
             prv=np.full(N, -1, i32), ev=np.zeros(N, i32),
             tpair=np.full(N, math.inf), ppair=np.full(N, -1, i32), cpair=np.zeros(N, i32),
@@ -112,15 +163,15 @@ class FastEngine(Engine):
         if not self.allpairs:
             K.build_cells(s.x, self.w, self.nside, s.cell, s.head, s.nxt, s.prv, s.img)
         s.tcross[:] = math.inf
-        self.kern.predict_all(s.now[0], s.x, s.v, s.clock, s.partner, s.img, s.cell, s.head,
+        self.kern.predict_all(s.now[0], s.rec, s.partner, s.imgs, s.cell, s.head,
                               s.nxt, self.nside, self.w, self.L, *self._queue())
 
     def _run_kernel(self, t_limit: float, max_coll: int, coef, tc: float) -> int:
         """Events with time < t_limit until max_coll collisions; returns the kernel's status."""
         s = self.state
         log = self.log if self._log_on else (self.log[0][:0], self.log[1][:0], self.log[2][:0])
-        return self.kern.run_events(t_limit, max_coll, s.now, s.x, s.v, s.spin, s.clock,
-                                    s.partner, s.last, s.img, s.cell, s.head, s.nxt, s.prv,
+        return self.kern.run_events(t_limit, max_coll, s.now, s.rec, s.spin,
+                                    s.partner, s.last, s.imgs, s.cell, s.head, s.nxt, s.prv,
                                     self.nside, self.w, self.L, coef, tc, *self._queue(),
                                     s.counters, *log, s.ncoll, s.t_last)
 
@@ -174,6 +225,15 @@ class FastEngine(Engine):
         self._log_on = True
 
     def _restored(self):
+        s = self.state
+        # a restored state (a checkpoint, a copy) need not be aligned: the records back on
+        # 64-byte boundaries (the values are copied as they are)
+        for name in ("rec", "imgs"):
+            a = getattr(s, name)
+            if a.ctypes.data % 64:
+                b = aligned(a.size, a.dtype, 0)
+                b[:] = a
+                setattr(s, name, b)
         self._log_on = True
 
     def _time(self) -> float:

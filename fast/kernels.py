@@ -58,6 +58,13 @@ image_shift = jit(P.image_shift)
 image_count = jit(P.image_count)
 
 INF = math.inf
+# The particle record: x, v and the particle's clock of one particle side by side in one row of
+# R float64 (64 bytes, one cache line: the record array is 64-byte aligned), so that a candidate
+# of a neighbour scan loads one line for them instead of seven (measured: README, "Performance").
+# Columns: x at XO + d, v at VO + d, the clock at CO (the same in 2D).  The image counters: IR
+# int32 per particle, side by side.
+R, XO, VO, CO = 8, 0, 3, 6
+IR = 4
 KIND_COLLISION, KIND_CROSSING, KIND_HORIZON = 0, 1, 2
 # status codes returned by the kernel: those of the engine interface
 REACHED_TIME, REACHED_COLLISIONS, NO_EVENTS = (int(Status.REACHED_TIME), int(Status.REACHED_COLLISIONS),
