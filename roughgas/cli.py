@@ -6,6 +6,7 @@ line on stderr that names the cause, and exit code 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import sys
 from pathlib import Path
@@ -32,6 +33,9 @@ TAU_MAX = 1e8
 MAX_POINTS = 1_000_000
 #: the most --jobs (processes)
 MAX_JOBS = 1024
+SCHEDULER_HELP = ("run the tasks on a dask cluster (roughgas.cluster): a scheduler address "
+                  "(tcp://host:port), a scheduler file, or local:N, a local cluster of N worker "
+                  "processes; needs pip install 'roughgas[distributed]'")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -55,6 +59,31 @@ def _count(text: str) -> int:
 def _check_jobs(jobs):
     if jobs is not None and not (1 <= jobs <= MAX_JOBS):
         raise UsageError(f"--jobs must be a number of processes from 1 to {MAX_JOBS}, got {jobs}")
+
+
+def _check_scheduler(args, needs_seeds: bool = False):
+    """--scheduler: a valid spec, not with --jobs (the cluster's workers are the processes)."""
+    spec = getattr(args, "scheduler", None)
+    if spec is None:
+        return
+    from .cluster import parse_scheduler
+    parse_scheduler(spec)
+    if args.jobs is not None:
+        raise UsageError("--scheduler and --jobs exclude each other: the cluster's workers run the tasks")
+    if needs_seeds and not args.seeds:
+        raise UsageError("--scheduler runs ensembles: give --seeds (a single run runs here)")
+
+
+@contextlib.contextmanager
+def _executor(args):
+    """The dask client of --scheduler (roughgas.cluster.connect), or None: local processes."""
+    spec = getattr(args, "scheduler", None)
+    if spec is None:
+        yield None
+        return
+    from .cluster import connect
+    with connect(spec) as client:
+        yield client
 
 
 def _check_checkpoint_every(c):
@@ -233,6 +262,7 @@ def _interrupted_line(e, what: str, again: str) -> str:
 def cmd_run(args) -> int:
     path = Path(args.scene) if args.scene else default_scene_path()
     _check_jobs(args.jobs)
+    _check_scheduler(args, needs_seeds=True)
     _check_checkpoint_every(args.checkpoint_every)
     if args.distributions and args.seeds:
         raise UsageError("--distributions is for a single run, not with --seeds")
@@ -263,9 +293,10 @@ def cmd_run(args) -> int:
     if seeds is not None:
         from .ensemble import run_ensemble
         try:
-            table = run_ensemble(sc, seeds, out, engine=args.engine, jobs=args.jobs,
-                                 checkpoint_every=args.checkpoint_every, force=args.force,
-                                 progress=(not args.quiet) and sys.stderr.isatty())
+            with _executor(args) as client:
+                table = run_ensemble(sc, seeds, out, engine=args.engine, jobs=args.jobs,
+                                     executor=client, checkpoint_every=args.checkpoint_every,
+                                     force=args.force, progress=(not args.quiet) and sys.stderr.isatty())
         except (KeyboardInterrupt, Interrupted) as e:
             print(_interrupted_line(e, "seeds", "rerun the same command to finish (finished seeds "
                                     "are kept, checkpointed ones resume)"), file=sys.stderr)
@@ -300,6 +331,7 @@ def cmd_resume(args) -> int:
 def cmd_sweep(args) -> int:
     from .ensemble import load_sweep, run_sweep
     _check_jobs(args.jobs)
+    _check_scheduler(args)
     spec = load_sweep(args.sweep, force=args.force)
     out = Path(args.out or spec["out"] or (Path("out") / Path(args.sweep).stem))
     if out.exists() and not out.is_dir():
@@ -310,8 +342,9 @@ def cmd_sweep(args) -> int:
     except OSError as e:
         raise UsageError(f"cannot write to output folder {out}: {e.strerror or e}")
     try:
-        table = run_sweep(spec, out, jobs=args.jobs,
-                          progress=(not args.quiet) and sys.stderr.isatty())
+        with _executor(args) as client:
+            table = run_sweep(spec, out, executor=client, jobs=args.jobs,
+                              progress=(not args.quiet) and sys.stderr.isatty())
     except (KeyboardInterrupt, Interrupted) as e:
         print(_interrupted_line(e, "runs", "rerun the same sweep to finish it (finished points "
                                 "are kept, interrupted ones resume from their checkpoints)"),
@@ -497,6 +530,7 @@ def cmd_bench(args) -> int:
 
 def cmd_report(args) -> int:
     _check_jobs(args.jobs)
+    _check_scheduler(args)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UsageError(f"report folder {out} is a file; give --out a folder")
@@ -507,9 +541,10 @@ def cmd_report(args) -> int:
             break
     from roughgas.verification.report import build_report
     try:
-        build_report(args.scale, args.out, log=(lambda m: None) if args.quiet else
-                     (lambda m: print(m, file=sys.stderr)), jobs=args.jobs, force=args.force,
-                     progress=(not args.quiet) and sys.stderr.isatty())
+        with _executor(args) as client:
+            build_report(args.scale, args.out, log=(lambda m: None) if args.quiet else
+                         (lambda m: print(m, file=sys.stderr)), jobs=args.jobs, force=args.force,
+                         progress=(not args.quiet) and sys.stderr.isatty(), executor=client)
     except (KeyboardInterrupt, Interrupted) as e:
         print(_interrupted_line(e, "runs", "rerun the same command to continue (finished runs "
                                 "are kept, interrupted ones resume from their checkpoints)"),
@@ -541,6 +576,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "parallel processes; rerunning the same command reuses finished "
                                    "seeds and resumes checkpointed ones")
     r.add_argument("--jobs", type=_count, default=None, help=jobs_help + " (with --seeds)")
+    r.add_argument("--scheduler", metavar="ADDRESS", help=SCHEDULER_HELP + " (with --seeds)")
     r.add_argument("--checkpoint-every", type=float, default=None, metavar="C",
                    help="write DIR/checkpoint.npz every C collisions per particle (C > 0)")
     r.add_argument("--distributions", action="store_true",
@@ -564,6 +600,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("sweep", help="sweep TOML file (see 'roughgas.ensemble.load_sweep')")
     sw.add_argument("--out", help="output folder (default: the sweep's 'out', else out/<sweep name>)")
     sw.add_argument("--jobs", type=_count, default=None, help=jobs_help)
+    sw.add_argument("--scheduler", metavar="ADDRESS", help=SCHEDULER_HELP)
     sw.add_argument("--force", action="store_true",
                     help="rerun the points whose stored runs differ from the sweep's scene, engine "
                          "or code (without it they are refused; matching ones are always kept)")
@@ -623,6 +660,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="quick (default, < 15 min on 2 cores), paper (the paper's N), smoke (a test)")
     rp.add_argument("--out", default="report", help="output folder (default: report)")
     rp.add_argument("--jobs", type=_count, default=None, help=jobs_help)
+    rp.add_argument("--scheduler", metavar="ADDRESS", help=SCHEDULER_HELP)
     rp.add_argument("--quiet", action="store_true", help="print nothing but errors")
     rp.add_argument("--force", action="store_true",
                     help="rerun the kept runs of DIR/runs that another scene, engine or code "

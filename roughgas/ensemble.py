@@ -2,8 +2,8 @@
 
 One abstraction: a *task* is one (scene, output folder) run; :func:`run_tasks` hands tasks to
 any ``concurrent.futures.Executor`` (default: a local process pool; with one process, or one
-task to run, the tasks run in this process; a ``dask.distributed`` client's ``get_executor()``
-runs the same tasks on a cluster).  Every task is deterministic in its scene, so results do not
+task to run, the tasks run in this process), or to a ``dask.distributed`` client, whose
+workers need no shared file system (:mod:`roughgas.cluster`).  Every task is deterministic in its scene, so results do not
 depend on the number or order of processes.
 
 Reuse, and only of what matches: a task whose folder already holds a finished run
@@ -318,6 +318,8 @@ def run_tasks(tasks: list[tuple], executor: Executor | None = None, jobs: int | 
         (t, why), more = stale[0], len(stale) - 1
         others = f" (and {more} other run{'s' if more > 1 else ''})" if more else ""
         raise StaleResult(f"{_label(t[1], root)}: {why}{others}; use --force to rerun")
+    from .cluster import is_client
+    remote = executor is not None and is_client(executor)
     workers = min(_jobs(jobs), len(todo)) if executor is None else None
     pool = executor is None and workers > 1
     if pool:
@@ -328,7 +330,9 @@ def run_tasks(tasks: list[tuple], executor: Executor | None = None, jobs: int | 
     if show:
         _progress_line(done, total, reused, t0, 0)
     try:
-        if executor is None and not pool:
+        if remote:
+            _run_on_cluster(executor, todo, force, tasks, show, total, reused, t0)
+        elif executor is None and not pool:
             for t in todo:
                 try:
                     run_task(*t, force=force)
@@ -353,6 +357,17 @@ def run_tasks(tasks: list[tuple], executor: Executor | None = None, jobs: int | 
                              "and run.json; the t_c model (scene field contact_time > 0) avoids it",
                              collapsed)
     return outs
+
+
+def _run_on_cluster(client, todo, force, tasks, show, total, reused, t0):
+    """The tasks on a dask cluster (:func:`roughgas.cluster.run_remote`); Ctrl-C cancels the
+    tasks not yet finished (their folders keep what they held: a checkpoint resumes)."""
+    from .cluster import run_remote
+    progress = (lambda n: _progress_line(reused + n, total, reused, t0, n)) if show else None
+    try:
+        run_remote(client, todo, force, progress=progress)
+    except (KeyboardInterrupt, Interrupted):
+        raise _interrupted(tasks) from None
 
 
 def _run_in(executor, workers, todo, force, tasks, show, total, reused, t0):

@@ -47,10 +47,15 @@ def _versions_line():
             f"scipy {scipy.__version__}, heyoka {heyoka.__version__}, pandas {pd.__version__}")
 
 
-def plan_message(plan: Plan, jobs=None) -> str:
+def plan_message(plan: Plan, jobs=None, executor=None) -> str:
     """The up-front line: runs, predicted collisions and minutes (one pass of the cost model)."""
+    where = f"{jobs or os.cpu_count()} processes"
+    if executor is not None:
+        from ...cluster import workers
+        jobs = workers(executor)
+        where = f"a dask cluster of {jobs} workers"
     coll, est = estimate(plan.tasks, jobs)
-    return (f"report ({plan.scale}): {len(plan.tasks)} simulation runs on {jobs or os.cpu_count()} processes; "
+    return (f"report ({plan.scale}): {len(plan.tasks)} simulation runs on {where}; "
             f"the theory's collision clock predicts {coll:.3g} collisions, about {est / 60:.0f} minutes for "
             f"the ensembles (plus a few minutes for the rest)")
 
@@ -91,7 +96,10 @@ def _gaussian_section(plan: Plan, cache, doc, image, out):
 
 
 def build_report(scale: str = "quick", out: str | Path = "report", log=print, jobs=None,
-                 force: bool = False, progress: bool = False) -> Path:
+                 force: bool = False, progress: bool = False, executor=None) -> Path:
+    """Run what the scale plans (reusing kept runs) and write the report into out.  ``executor``:
+    a dask.distributed client (``roughgas report --scheduler``, :mod:`roughgas.cluster`) on whose
+    workers the simulation runs go, instead of ``jobs`` local processes."""
     plan = make_plan(scale, out)
     S, out = plan.S, Path(out)
     (out / "fig").mkdir(parents=True, exist_ok=True)
@@ -106,12 +114,14 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
         manifest.append({**entry, "caption": caption})
 
     # -- plan and run all simulation ensembles first (in parallel processes) --
-    log(plan_message(plan, jobs))
+    log(plan_message(plan, jobs, executor))
     t0 = time.perf_counter()
-    run_distribution_tasks(distribution_tasks(plan), jobs=jobs, force=force)   # seed 1 of the Gaussian section
-    run_distribution_tasks(snapshot_tasks(plan), jobs=jobs, force=force, snapshots=True)   # the large 2D system
+    run_distribution_tasks(distribution_tasks(plan), jobs=jobs, force=force,   # seed 1 of the Gaussian section
+                           executor=executor)
+    run_distribution_tasks(snapshot_tasks(plan), jobs=jobs, force=force, snapshots=True,   # the large 2D system
+                           executor=executor)
     ratio_plan = wp_ratio_plan(out, S)   # run with the ensembles: one pool of processes
-    run_tasks(plan.tasks + [t for *_, ts, _ in ratio_plan for t in ts], jobs=jobs, force=force,
+    run_tasks(plan.tasks + [t for *_, ts, _ in ratio_plan for t in ts], executor, jobs=jobs, force=force,
               progress=progress)
     timings["simulation ensembles"] = time.perf_counter() - t0
     tables = data.ensemble_tables(plan, cache)
@@ -224,7 +234,7 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
     t0 = time.perf_counter()
     doc.h2("Pair correlation at contact and the collision rate")
     g_tasks, g_meta = contact_g_plan(out, scale, S.get("g_scale", 1.0))
-    run_tasks(g_tasks, jobs=jobs, force=force, progress=progress)
+    run_tasks(g_tasks, executor, jobs=jobs, force=force, progress=progress)
     gt = data.cached(cache, "contact_g", lambda: data.contact_g_table(g_meta),
                      inputs=data.input_files(t[1] for t in g_tasks))
     doc.p(text.g_paragraph(gt))
@@ -274,7 +284,7 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
     doc.table(wp)
     wp_plan = wp_simulation_plan(out, S)
     for _, _, ts, _ in wp_plan:
-        run_tasks(ts, jobs=jobs, force=force, progress=progress)
+        run_tasks(ts, executor, jobs=jobs, force=force, progress=progress)
     sim = data.cached(cache, "wp_simulation", lambda: data.wp_simulation_table(wp_plan),
                       inputs=data.input_files(t[1] for _, _, ts, _ in wp_plan for t in ts))
     image(figures.wp_simulation(out / "fig" / "wp_simulation.png", sim), text.wp_simulation_caption(WP_SIM))
@@ -288,7 +298,7 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
     outcomes = {}
     for tc, ts, _ in tc_plan:
         try:
-            run_tasks(ts, jobs=jobs, force=force, progress=progress)
+            run_tasks(ts, executor, jobs=jobs, force=force, progress=progress)
             outcomes[tc] = "completed"
         except Exception as e:  # noqa: BLE001 -- collapse without t_c is a result, not a crash
             outcomes[tc] = type(e).__name__

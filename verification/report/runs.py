@@ -50,14 +50,24 @@ def run_distribution_task(scene_dict: dict, out_dir: str, engine: str = "fast", 
     return out_dir
 
 
-def run_distribution_tasks(tasks, jobs=None, force: bool = False, snapshots: bool = False) -> list[str]:
+def run_distribution_tasks(tasks, jobs=None, force: bool = False, snapshots: bool = False,
+                           executor=None) -> list[str]:
     """Run (scene_dict, out_dir, engine, checkpoint_every) tasks with distributions (with
-    ``snapshots``: with pictures of the particles instead)."""
+    ``snapshots``: with pictures of the particles instead); ``executor``: a dask.distributed
+    client (:func:`roughgas.cluster.run_remote`) instead of local processes."""
     todo = [t for t in tasks if not (task_status(scene_from_dict(t[0]), t[1], t[2])[0] == "done"
                                      and _has_extras(Path(t[1]), snapshots))]
     if not todo:
         return [t[1] for t in tasks]
-    if (jobs or 2) == 1 or len(todo) == 1:
+    stale = [(t, why) for t in todo for st, why in [task_status(scene_from_dict(t[0]), t[1], t[2])]
+             if st == "stale"]
+    if stale and not force:
+        raise StaleResult(f"{stale[0][0][1]}: {stale[0][1]}; use --force to rerun")
+    if executor is not None:
+        from ...cluster import run_remote
+        run_remote(executor, [tuple(t) + (None,) * (4 - len(t)) for t in todo], force=True,
+                   extras="snapshots" if snapshots else "distributions")
+    elif (jobs or 2) == 1 or len(todo) == 1:
         for t in todo:
             run_distribution_task(*t, force=force, snapshots=snapshots)
     else:
