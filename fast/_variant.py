@@ -129,7 +129,7 @@ def scan(i, now, slab_dim, slab_sign, rec, partner, img, cell, head, nxt, nside,
                         better = (t < tbest) | ((t == tbest) & (j < jbest))
                         tbest = t if better else tbest
                         jbest = j if better else jbest
-                    j = nxt[j]
+                    j = int(nxt[j])
     return tbest, jbest, kbest
 
 @njit(**_JIT)
@@ -266,12 +266,13 @@ def move_cell(i, code, img, cell, head, nxt, prv, nside):
     c_old = (cell[2, i] * nside + cell[1, i]) * nside + cell[0, i] if THREE_D else \
         cell[1, i] * nside + cell[0, i]
     # unlink
+    n_i = int(nxt[i])
     if prv[i] >= 0:
-        nxt[prv[i]] = nxt[i]
+        nxt[prv[i]] = n_i
     else:
-        head[c_old] = nxt[i]
-    if nxt[i] >= 0:
-        prv[nxt[i]] = prv[i]
+        head[c_old] = n_i
+    if n_i >= 0:
+        prv[n_i] = prv[i]
     if up:
         cell[d, i] += 1
         if cell[d, i] >= nside:

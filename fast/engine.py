@@ -38,28 +38,35 @@ def aligned(n: int, dtype, fill, align: int = 64) -> np.ndarray:
     return a
 
 
+def _view(fn, doc):
+    """A property that is a view into a packed array of the state (assigning copies into it)."""
+    def setter(self, value):
+        fn(self)[...] = value
+    return property(fn, setter, doc=doc)
+
+
+#: the event record of a particle: its earliest pair event (time, partner, the partner's ev at
+#: prediction, kind), its next cell crossing (time, code 2 d + (v > 0)) and its collisions
+EVENT_DTYPE = np.dtype([("tpair", np.float64), ("tcross", np.float64), ("ppair", np.int32),
+                        ("cpair", np.int32), ("ev", np.int32), ("kpair", np.int8),
+                        ("ccross", np.int8), ("pad", np.int16)])
+
+
 @dataclass
 class FastState:
     """Every array of a run, event queue included (what a checkpoint holds).  i32 indices and
-    counters fit (N < 2^31).  x, v, clock and img are views (D, N), (D, N), (N,), (D, N) of the
-    packed arrays rec and imgs."""
-    rec: np.ndarray      # (N K.R,) particle records: x (valid at the clock, in [0, L)), v, and
-    #                      the clock (time of the particle's last collision, the delayed update)
+    counters fit (N < 2^31).  The per-particle arrays are packed, so that what one step reads
+    of a particle lies in one cache line each: the records rec (float64: x, v, clock, next in
+    cell), ints (int32: image counters, cell, last partner, previous in cell) and events; the
+    names of the former separate arrays (x, v, clock, img, cell, ...) are views into them."""
+    rec: np.ndarray      # (N K.R,) float64 records: x (valid at the clock, in [0, L)), v, the
+    #                      clock (time of the last collision, the delayed update), next in cell
     spin: np.ndarray     # (1 or 3, N) with rotation, else a size-0 placeholder never read
-    partner: np.ndarray  # (N,) last partner, -1 for none
     last: np.ndarray     # (N,) the t_c model's last collision times, else size 0
-    imgs: np.ndarray     # (N K.IR,) image counters of the cell bookkeeping
-    cell: np.ndarray     # (3, N) cell coordinates
-    head: np.ndarray     # (cells,) linked cells: first particle of each cell,
-    nxt: np.ndarray      # (N,) next and
-    prv: np.ndarray      # (N,) previous particle in its cell
-    ev: np.ndarray       # (N,) collisions of each particle (lazy invalidation)
-    tpair: np.ndarray    # (N,) earliest pair event: time,
-    ppair: np.ndarray    # (N,) partner,
-    cpair: np.ndarray    # (N,) the partner's ev at prediction,
-    kpair: np.ndarray    # (N,) kind (collision or horizon)
-    tcross: np.ndarray   # (N,) next cell crossing: time,
-    ccross: np.ndarray   # (N,) code 2 d + (v > 0)
+    ints: np.ndarray     # (N K.IR,) int32 records: image counters, cell coordinates, the last
+    #                      partner (-1 for none), the previous particle in the cell
+    head: np.ndarray     # (cells,) linked cells: first particle of each cell
+    events: np.ndarray   # (N,) EVENT_DTYPE records
     tt: np.ndarray       # (2 N,) tournament tree: times,
     tw: np.ndarray       # (2 N,) particles
     counters: np.ndarray  # (len(COUNTERS),) int64
@@ -67,45 +74,35 @@ class FastState:
     now: np.ndarray      # (1,) time of the last event
     t_last: np.ndarray   # (1,) time of the last collision
 
+    @property
+    def dim(self) -> int:
+        """The dimension (1 spin component in 2D, 3 in 3D, also as a placeholder)."""
+        return 2 if self.spin.shape[0] == 1 else 3
+
     def _rows(self):
         return self.rec.reshape(-1, K.R)
 
-    @property
-    def x(self) -> np.ndarray:
-        return self._rows()[:, K.XO:K.XO + self.img_dim].T
+    def _irows(self):
+        return self.ints.reshape(-1, K.IR)
 
-    @x.setter
-    def x(self, value):
-        self.x[...] = value
-
-    @property
-    def v(self) -> np.ndarray:
-        return self._rows()[:, K.VO:K.VO + self.img_dim].T
-
-    @v.setter
-    def v(self, value):
-        self.v[...] = value
-
-    @property
-    def clock(self) -> np.ndarray:
-        return self._rows()[:, K.CO]
-
-    @clock.setter
-    def clock(self, value):
-        self.clock[...] = value
-
-    @property
-    def img(self) -> np.ndarray:
-        return self.imgs.reshape(-1, K.IR)[:, :self.img_dim].T
-
-    @img.setter
-    def img(self, value):
-        self.img[...] = value
-
-    @property
-    def img_dim(self) -> int:
-        """The dimension (the particle record does not say it): 1 spin component in 2D."""
-        return 2 if self.spin.shape[0] == 1 else 3
+    x = _view(lambda s: s._rows()[:, K.XO:K.XO + s.dim].T, "(D, N) positions at the clock")
+    v = _view(lambda s: s._rows()[:, K.VO:K.VO + s.dim].T, "(D, N) velocities")
+    clock = _view(lambda s: s._rows()[:, K.CO], "(N,) time of the last collision")
+    nxt_view = property(lambda s: s._rows()[:, K.NX],
+                        doc="(N,) next particle in the cell, as the kernels see it (float64)")
+    nxt = property(lambda s: s.nxt_view.astype(np.int32),
+                   doc="(N,) next particle in the cell, -1 for none (an int32 copy)")
+    img = _view(lambda s: s._irows()[:, K.IO:K.IO + s.dim].T, "(D, N) image counters")
+    cell = _view(lambda s: s._irows()[:, K.CELLO:K.CELLO + 3].T, "(3, N) cell coordinates")
+    partner = _view(lambda s: s._irows()[:, K.PO], "(N,) last partner, -1 for none")
+    prv = _view(lambda s: s._irows()[:, K.PRVO], "(N,) previous particle in the cell")
+    ev = _view(lambda s: s.events["ev"], "(N,) collisions of each particle")
+    tpair = _view(lambda s: s.events["tpair"], "(N,) earliest pair event: time")
+    ppair = _view(lambda s: s.events["ppair"], "(N,) its partner")
+    cpair = _view(lambda s: s.events["cpair"], "(N,) the partner's ev at prediction")
+    kpair = _view(lambda s: s.events["kpair"], "(N,) its kind (collision or horizon)")
+    tcross = _view(lambda s: s.events["tcross"], "(N,) next cell crossing: time")
+    ccross = _view(lambda s: s.events["ccross"], "(N,) its code 2 d + (v > 0)")
 
 
 class FastEngine(Engine):
@@ -140,17 +137,21 @@ class FastEngine(Engine):
         D, N = self.D, self.N
         i64, i32 = np.int64, np.int32
         ns = 1 if D == 2 else 3
+        ints = aligned(N * K.IR, i32, 0)
+        ints[K.PO::K.IR] = -1
+        ints[K.PRVO::K.IR] = -1
+        events = aligned(N, EVENT_DTYPE, 0)
+        events["tpair"] = math.inf
+        events["tcross"] = math.inf
+        events["ppair"] = -1
+        events["ccross"] = -1
+        rec = aligned(N * K.R, np.float64, 0.0)
+        rec[K.NX::K.R] = -1.0
         return FastState(
-            rec=aligned(N * K.R, np.float64, 0.0),
-            spin=np.zeros((ns, N) if self.effects.rotation else (ns, 0)),
-            partner=np.full(N, -1, i32),
+            rec=rec, spin=np.zeros((ns, N) if self.effects.rotation else (ns, 0)),
             last=np.full(N if self.effects.contact_time_model else 0, -math.inf),
-            imgs=aligned(N * K.IR, i32, 0), cell=np.zeros((3, N), i32),
-            head=np.full(self.nside ** D, -1, i32), nxt=np.full(N, -1, i32),
-            prv=np.full(N, -1, i32), ev=np.zeros(N, i32),
-            tpair=np.full(N, math.inf), ppair=np.full(N, -1, i32), cpair=np.zeros(N, i32),
-            kpair=np.zeros(N, np.int8), tcross=np.full(N, math.inf),
-            ccross=np.full(N, -1, np.int8), tt=np.full(2 * N, math.inf),
+            ints=ints, head=np.full(self.nside ** D, -1, i32), events=events,
+            tt=np.full(2 * N, math.inf),
             tw=np.zeros(2 * N, i32), counters=np.zeros(K.N_COUNTERS, i64),
             ncoll=np.zeros(1, i64), now=np.zeros(1), t_last=np.full(1, -math.inf))
 
@@ -161,17 +162,17 @@ class FastEngine(Engine):
     def _predict_all(self):
         s = self.state
         if not self.allpairs:
-            K.build_cells(s.x, self.w, self.nside, s.cell, s.head, s.nxt, s.prv, s.img)
+            K.build_cells(s.x, self.w, self.nside, s.cell, s.head, s.nxt_view, s.prv, s.img)
         s.tcross[:] = math.inf
-        self.kern.predict_all(s.now[0], s.rec, s.partner, s.imgs, s.cell, s.head,
-                              s.nxt, self.nside, self.w, self.L, *self._queue())
+        self.kern.predict_all(s.now[0], s.rec, s.partner, s.ints, s.cell, s.head,
+                              s.nxt_view, self.nside, self.w, self.L, *self._queue())
 
     def _run_kernel(self, t_limit: float, max_coll: int, coef, tc: float) -> int:
         """Events with time < t_limit until max_coll collisions; returns the kernel's status."""
         s = self.state
         log = self.log if self._log_on else (self.log[0][:0], self.log[1][:0], self.log[2][:0])
         return self.kern.run_events(t_limit, max_coll, s.now, s.rec, s.spin,
-                                    s.partner, s.last, s.imgs, s.cell, s.head, s.nxt, s.prv,
+                                    s.partner, s.last, s.ints, s.cell, s.head, s.nxt_view, s.prv,
                                     self.nside, self.w, self.L, coef, tc, *self._queue(),
                                     s.counters, *log, s.ncoll, s.t_last)
 
@@ -228,7 +229,7 @@ class FastEngine(Engine):
         s = self.state
         # a restored state (a checkpoint, a copy) need not be aligned: the records back on
         # 64-byte boundaries (the values are copied as they are)
-        for name in ("rec", "imgs"):
+        for name in ("rec", "ints", "events"):
             a = getattr(s, name)
             if a.ctypes.data % 64:
                 b = aligned(a.size, a.dtype, 0)

@@ -61,10 +61,13 @@ INF = math.inf
 # The particle record: x, v and the particle's clock of one particle side by side in one row of
 # R float64 (64 bytes, one cache line: the record array is 64-byte aligned), so that a candidate
 # of a neighbour scan loads one line for them instead of seven (measured: README, "Performance").
-# Columns: x at XO + d, v at VO + d, the clock at CO (the same in 2D).  The image counters: IR
-# int32 per particle, side by side.
-R, XO, VO, CO = 8, 0, 3, 6
-IR = 4
+# Columns: x at XO + d, v at VO + d, the clock at CO (the same in 2D).  The int32 record of a
+# particle, IR entries: image counters at IO + d, cell coordinates at CELLO + d, the last
+# partner at PO, the previous particle in the cell at PRVO.  The next particle of the particle's cell (the linked
+# cells) is column NX of the record, as a float64 (exact for N < 2^53): the scan follows it
+# from record to record.
+R, XO, VO, CO, NX = 8, 0, 3, 6, 7
+IR, IO, CELLO, PO, PRVO = 8, 0, 3, 6, 7
 KIND_COLLISION, KIND_CROSSING, KIND_HORIZON = 0, 1, 2
 # status codes returned by the kernel: those of the engine interface
 REACHED_TIME, REACHED_COLLISIONS, NO_EVENTS = (int(Status.REACHED_TIME), int(Status.REACHED_COLLISIONS),
