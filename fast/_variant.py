@@ -16,6 +16,7 @@ from roughgas.fast.kernels import (COLLISION_FUNCTIONS, INF, KIND_COLLISION, KIN
                                    LAW_NCOEF, _JIT, advance, R, XO, VO, CO, IR,
                                    contact_time_2d, contact_time_3d, image_count, image_shift,
                                    tree_build, tree_update)
+from roughgas.dsmc.kernels import prefetch
 
 THREE_D = False  # @flag dimension == 3
 ROT = False  # @flag rotation
@@ -28,6 +29,9 @@ collide_2d, collide_3d, collide_smooth_2d, collide_smooth_3d = COLLISION_FUNCTIO
 #: sliding flag last (Coulomb friction); False compiles none of it (numba prunes the branches)
 FRICTION_ARGS = LAW_NCOEF[LAW] == 5
 COUNTED = LAW_COUNTS[LAW]
+#: from this N on, a scan prefetches the first particle of each cell (measured: README)
+PREFETCH_N = 32768
+PATH_LEVELS = 12
 
 
 
@@ -111,6 +115,21 @@ def scan(i, now, slab_dim, slab_sign, rec, partner, img, cell, head, nxt, nside,
     hy = slab_sign if slab_dim == 1 else 1
     lz = (slab_sign if slab_dim == 2 else -1) if THREE_D else 0
     hz = (slab_sign if slab_dim == 2 else 1) if THREE_D else 0
+    # large N (the records no longer fit the cache): first the first particle of every cell
+    # to scan, prefetched (its record and image counters), so that the loop below waits for
+    # these loads together, not one after the other behind a branch on the cell being empty
+    if N >= PREFETCH_N:
+        for oz in range(lz, hz + 1):
+            nz, wz = neighbour_cell(cz, oz, nside) if THREE_D else (0, 0)
+            for oy in range(ly, hy + 1):
+                ny, wy = neighbour_cell(cy, oy, nside)
+                row = (nz * nside + ny) * nside if THREE_D else ny * nside
+                for ox in range(lx, hx + 1):
+                    nx, wx = neighbour_cell(cx, ox, nside)
+                    j = head[row + nx]
+                    j = j if j >= 0 else i
+                    prefetch(rec, j * R)
+                    prefetch(img, j * IR)
     # x innermost: the head entries of one row of cells are adjacent in memory
     for oz in range(lz, hz + 1):
         nz, wz = neighbour_cell(cz, oz, nside) if THREE_D else (0, 0)
@@ -292,6 +311,21 @@ def move_cell(i, code, img, cell, head, nxt, prv, nside):
     head[c_new] = i
     return d, 1 if up else -1
 
+@njit(inline="always", **_JIT)
+def prefetch_path(i, tt, tw, N):
+    """Large N: the nodes that the update of particle i's leaf will read (each level's pair of
+    children, on the lowest PATH_LEVELS levels: the upper ones stay cached), prefetched before
+    the work that precedes the update, so that their loads overlap it."""
+    if N >= PREFETCH_N:
+        k = N + i
+        for _ in range(PATH_LEVELS):
+            if k < 2:
+                break
+            prefetch(tt, k - (k & 1))
+            prefetch(tw, k - (k & 1))
+            k >>= 1
+
+
 @njit(**_JIT)
 def run_events(t_limit, max_coll, now, rec, spin, partner, last, img, cell, head,
                nxt, prv, nside, w, L, coef, tc, ev, tpair, ppair, cpair, kpair, tcross, ccross,
@@ -310,6 +344,7 @@ def run_events(t_limit, max_coll, now, rec, spin, partner, last, img, cell, head
             # a cell crossing
             cnt[C_CROSS] += 1
             now[0] = t
+            prefetch_path(a, tt, tw, N)
             sd, ss = move_cell(a, ccross[a], img, cell, head, nxt, prv, nside)
             predict(a, t, sd, ss, False, True, rec, partner, img, cell, head, nxt,
                     nside, w, L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
@@ -323,12 +358,15 @@ def run_events(t_limit, max_coll, now, rec, spin, partner, last, img, cell, head
                 now[0] = t
             else:
                 cnt[C_RESCAN] += 1
+            prefetch_path(a, tt, tw, N)
             predict(a, now[0] if now[0] > t else t, -1, 0, True, False, rec, partner,
                     img, cell, head, nxt, nside, w, L, N, ev, tpair, ppair, cpair, kpair,
                     tcross, ccross)
             tree_update(a, tt, tw, tpair, ppair, kpair, tcross)
             continue
         # a collision
+        prefetch_path(a, tt, tw, N)
+        prefetch_path(b, tt, tw, N)
         if t < t_last_coll[0]:
             t = t_last_coll[0]
             cnt[C_CLAMP] += 1
