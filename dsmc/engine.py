@@ -148,6 +148,9 @@ class DSMCEngine(Engine):
     name = "dsmc"
     #: no positions: observables that need them (flow_energy, density_contrast) are refused
     has_positions = False
+    #: measured as for the event-driven engines (Engine.TRANSIENT_BYTES_PER_PARTICLE), runs of
+    #: N = 10^6 and 2 10^6: 80 in 2D, 136 in 3D (the velocities and spins of a sample and of the start)
+    TRANSIENT_BYTES_PER_PARTICLE = {2: 80, 3: 136}
 
     def __init__(self, scene, log_capacity: int = 0):
         if scene.contact_time > 0.0:

@@ -213,8 +213,11 @@ def main(args) -> int:
     cases = [full_case(c) for c in cases]
     if args.repeat < 1:
         raise UsageError(f"--repeat must be at least 1, not {args.repeat}")
+    from .memory import check
     for case in cases:
-        case_scene(*case)  # a wrong option fails here, in one line, before any process starts
+        # a wrong option, or a case larger than the memory available, fails here, in one
+        # line, before any process starts
+        check(case_scene(*case), case[0], what=f"the case N = {case[2]}")
     for case in cases:
         runs = [run_case(*case) for _ in range(args.repeat)]
         best = dict(runs[0])

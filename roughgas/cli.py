@@ -279,6 +279,11 @@ def cmd_run(args) -> int:
     if args.seeds:
         from .ensemble import parse_seeds
         seeds = parse_seeds(args.seeds)
+    if args.scheduler is None:   # on a cluster the workers' memory counts (roughgas.cluster)
+        import os
+        from .memory import check
+        runs = 1 if seeds is None else min(args.jobs or os.cpu_count() or 1, len(seeds))
+        check(sc, args.engine, runs, "the ensemble" if seeds else "the run")
     # an earlier ensemble in the folder: reused seed by seed where it matches (run_ensemble
     # refuses, before anything runs, a seed folder of another scene unless --force)
     _prepare_out(out, args.force or (seeds is not None and _ensemble_folder(out)))
@@ -496,6 +501,11 @@ def cmd_scene(args) -> int:
     print(sc.to_toml(), end="")
     print("# effects: " + ", ".join(f"{k} = {v}" for k, v in sc.effects().as_dict().items()))
     print(f"# box length L = {sc.box_length:.10g}")
+    from .memory import describe
+    for name in ("fast", "dsmc"):
+        if name == "dsmc" and sc.contact_time > 0.0:
+            continue
+        print(f"# memory, {name} engine: {describe(sc, name)}")
     for line in theory_lines(sc):
         print(line)
     warning = unreachable_stop_warning(sc)

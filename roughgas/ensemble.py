@@ -321,6 +321,8 @@ def run_tasks(tasks: list[tuple], executor: Executor | None = None, jobs: int | 
     from .cluster import is_client
     remote = executor is not None and is_client(executor)
     workers = min(_jobs(jobs), len(todo)) if executor is None else None
+    if not remote:
+        _check_memory(todo, workers or 1)
     pool = executor is None and workers > 1
     if pool:
         _check_main_guard("run_tasks")
@@ -357,6 +359,19 @@ def run_tasks(tasks: list[tuple], executor: Executor | None = None, jobs: int | 
                              "and run.json; the t_c model (scene field contact_time > 0) avoids it",
                              collapsed)
     return outs
+
+
+def _check_memory(todo, workers: int):
+    """Refuse, before anything runs, tasks of which ``workers`` at once would not fit in the
+    memory available here (:mod:`roughgas.memory`): the largest, as many times as run at once."""
+    from .memory import check, estimate
+    if not todo:
+        return
+    need = [(estimate(scene_from_dict(t[0]), t[2]), i) for i, t in enumerate(todo)]
+    _, i = max(need)   # estimate() remembers the scenes it has seen: an ensemble costs one
+    t = todo[i]
+    check(scene_from_dict(t[0]), t[2], min(workers, len(todo)),
+          f"{len(todo)} runs" if len(todo) > 1 else "the run")
 
 
 def _run_on_cluster(client, todo, force, tasks, show, total, reused, t0):

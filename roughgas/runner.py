@@ -158,6 +158,9 @@ class Runner:
         if self.snapshots is not None and not getattr(cls, "has_positions", True):
             raise SceneError(f"snapshots: pictures of the particles need their positions, which the "
                              f"{cls.name} engine does not have (use the fast or reference engine)")
+        if isinstance(engine, str):
+            from .memory import check
+            check(scene, cls)      # before the state is allocated: one line, exit code 2
         self.engine = cls(scene) if isinstance(engine, str) else engine
         self._interrupt = False
         self._in_loop = False

@@ -105,6 +105,11 @@ def test_the_systems_table_states_N_density_and_seeds(report):
         dim, N, rho, seeds, _ = S[name]
         paper_N = SCALES["paper"][name][1]
         assert re.search(rf"\| {name} \| {dim} \| {N} \| {paper_N} \| {rho:g} \| {seeds} \|", text), name
+    # the paper's systems this scale leaves out are there too, with the paper's N
+    for name in ("3d_dilute", "3d_large", "3d_dense"):
+        dim, paper_N = SCALES["paper"][name][0], SCALES["paper"][name][1]
+        assert re.search(rf"\| {name} \| {dim} \| not run \| {paper_N} \|", text), name
+    assert f"3d_large (N = {SCALES['paper']['3d_large'][1]} in the paper)" in text
 
 
 def test_claims_about_checks_are_measured_in_this_report(report):

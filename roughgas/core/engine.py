@@ -176,6 +176,34 @@ class Engine:
         """Bytes of every array of the state, the event queue included."""
         return sum(v.nbytes for v in state_arrays(self.state).values())
 
+    #: bytes per particle that a run needs at its peak beyond the state: the initial lattice and
+    #: velocities, the arrays of a sample (positions, velocities, spins, the observables'
+    #: temporaries).  Measured as (peak resident memory - that of a warm process) / N - state
+    #: bytes per particle, runs of N = 10^6 and 2 10^6 with the kurtosis (2026-12-16, fast
+    #: engine): 96-112 in 2D, 208 in 3D.  An engine without positions states its own.
+    TRANSIENT_BYTES_PER_PARTICLE: ClassVar[dict] = {2: 112, 3: 208}
+    #: below this N the state is allocated to be measured; above, it is extrapolated (linear in N)
+    _MEASURED_UP_TO: ClassVar[int] = 8192
+
+    @classmethod
+    def state_bytes_estimate(cls, scene: Scene) -> int:
+        """Bytes of the state (event queue included) a run of the scene allocates, as
+        :meth:`state_nbytes` counts them, known before any allocation of that size: the state
+        is allocated at N = 4096 and 8192 (same volume fraction) and extended linearly in N;
+        the cells grow with the box volume, so with N, at a fixed volume fraction."""
+        n = scene.particles
+        if n <= cls._MEASURED_UP_TO:
+            return cls(scene).state_nbytes()
+        n1, n2 = cls._MEASURED_UP_TO // 2, cls._MEASURED_UP_TO
+        b1, b2 = (cls(scene.replace(particles=k)).state_nbytes() for k in (n1, n2))
+        return int(round(b2 + (b2 - b1) * (n - n2) / (n2 - n1)))
+
+    @classmethod
+    def memory_estimate(cls, scene: Scene) -> int:
+        """Peak bytes a run of the scene adds to a process: the state and the transients of
+        :attr:`TRANSIENT_BYTES_PER_PARTICLE`."""
+        return cls.state_bytes_estimate(scene) + scene.particles * cls.TRANSIENT_BYTES_PER_PARTICLE[scene.dimension]
+
     # ---- private interface (each engine) ------------------------------------------------------
     def _allocate(self):
         raise NotImplementedError

@@ -286,7 +286,10 @@ def systems_table(plan) -> pd.DataFrame:
     """N, volume fraction and seeds per system at this scale, next to the paper scale's N."""
     paper, S, rows = SCALES["paper"], plan.S, []
     for name in SYSTEMS:
-        if name not in S:
+        if name not in S:      # a paper system this scale leaves out: shown, with the paper's N
+            dim, Np, rho, _, _ = paper[name]
+            rows.append(dict(system=name, dimension=dim, N="not run", N_paper=Np, volume_fraction=rho,
+                             seeds=0, beta="", r=""))
             continue
         dim, N, rho, seeds, betas = S[name]
         rows.append(dict(system=name, dimension=dim, N=N, N_paper=paper[name][1], volume_fraction=rho,

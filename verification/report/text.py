@@ -49,12 +49,17 @@ def intro(scale, machine, versions) -> str:
 
 
 def systems_paragraph(systems: pd.DataFrame, scale) -> str:
-    diff = systems[systems["N"] != systems["N_paper"]]
+    run = systems[systems["N"] != "not run"]
+    diff = run[run["N"] != run["N_paper"]]
+    left = systems[systems["N"] == "not run"]
     s = (f"The systems at scale '{scale}': N, volume fraction and seeds per system, next to N at the "
          f"paper scale (the paper's N).")
     if len(diff):
         s += " Smaller than the paper's here: " + ", ".join(
             f"{r.system} (N = {r.N} against {r.N_paper})" for r in diff.itertuples()) + "."
+    if len(left):
+        s += " Not run at this scale: " + ", ".join(
+            f"{r.system} (N = {r.N_paper} in the paper)" for r in left.itertuples()) + "."
     return s
 
 
