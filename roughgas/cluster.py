@@ -85,7 +85,7 @@ def connect(spec: str):
     try:
         if kind == "local":
             cluster = distributed.LocalCluster(n_workers=value, threads_per_worker=1, processes=True,
-                                               dashboard_address=None, silence_logs=logging.ERROR)
+                                               dashboard_address=":0", silence_logs=logging.ERROR)
             client = distributed.Client(cluster, timeout=CONNECT_TIMEOUT)
         elif kind == "file":
             client = distributed.Client(scheduler_file=value, timeout=CONNECT_TIMEOUT)
@@ -129,6 +129,22 @@ def _check_workers(client, engines):
             raise UsageError(f"worker {address} runs other roughgas code (fingerprint of the "
                              f"{diff[0]} engine {fps.get(diff[0])}, here {here[diff[0]]}); "
                              "install the same version on every worker")
+
+
+def _check_worker_memory(client, todo):
+    """Refuse, before anything is submitted, a task larger than the memory limit of every
+    worker (dask's memory_limit; a worker without one is not checked)."""
+    from .core.scene import scene_from_dict
+    from .memory import MemoryRefused, estimate, fmt_bytes
+    limits = [w.get("memory_limit") or 0 for w in client.scheduler_info().get("workers", {}).values()]
+    limits = [m for m in limits if m > 0]
+    if not todo or not limits or len(limits) < len(client.scheduler_info().get("workers", {})):
+        return
+    need, i = max((estimate(scene_from_dict(t[0]), t[2]), i) for i, t in enumerate(todo))
+    if need > max(limits):
+        raise MemoryRefused(f"{todo[i][1]}: the run needs about {fmt_bytes(need)}, more than the "
+                            f"memory limit of every worker of the cluster (at most {fmt_bytes(max(limits))}); "
+                            "nothing was submitted")
 
 
 # ---- worker side --------------------------------------------------------------------------------
@@ -216,6 +232,7 @@ def run_remote(client, todo, force: bool, progress=None, extras: str | None = No
     distributed = _distributed()
     from .runner import code_fingerprint
     _check_workers(client, {t[2] for t in todo})
+    _check_worker_memory(client, todo)
     futures = {}
     for t in todo:
         scene_dict, out_dir, engine, every = t
