@@ -29,13 +29,11 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-from llvmlite import ir
-from numba.core import cgutils, types
-from numba.extending import intrinsic
 
 from ..core.collision import LAWS
 from ..core.engine import C as _C, Status
 from ..core.jit import JIT_OPTIONS as _JIT, jit, load_variant  # noqa: F401 (_JIT: for the variants)
+from ..core.jit import prefetch  # noqa: F401 (the variants import it from here)
 from ..core.jit import variant_source as _variant_source
 
 __all__ = ["build", "COLLISION_FUNCTIONS", "next_u64", "uniform_mid", "uniform_index",
@@ -95,30 +93,6 @@ def mix(s):
     z = (s ^ (s >> S30)) * M1
     z = (z ^ (z >> S27)) * M2
     return z ^ (z >> S31)
-
-
-@intrinsic
-def prefetch(typingctx, arr, idx):
-    """A hint to the processor to bring the cache line of arr[idx] (1D) or arr[idx, 0] (2D)
-    into the cache (LLVM's llvm.prefetch, read, high locality): no effect on any value, only
-    on when memory is read.  The DSMC loop issues it for the candidates some steps ahead."""
-    if not isinstance(arr, types.Array) or not isinstance(idx, types.Integer):
-        return None
-    sig = types.void(arr, idx)
-
-    def codegen(context, builder, signature, args):
-        aryty = signature.args[0]
-        ary = context.make_array(aryty)(context, builder, args[0])
-        index = context.cast(builder, args[1], signature.args[1], types.intp)
-        indices = [index] + [context.get_constant(types.intp, 0)] * (aryty.ndim - 1)
-        ptr = cgutils.get_item_pointer(context, builder, aryty, ary, indices, wraparound=False)
-        i32 = ir.IntType(32)
-        vptr = builder.bitcast(ptr, ir.IntType(8).as_pointer())
-        fnty = ir.FunctionType(ir.VoidType(), [vptr.type, i32, i32, i32])
-        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")
-        builder.call(fn, [vptr, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
-        return context.get_dummy_value()
-    return sig, codegen
 
 
 @jit(inline="always")

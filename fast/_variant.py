@@ -16,7 +16,7 @@ from roughgas.fast.kernels import (COLLISION_FUNCTIONS, INF, KIND_COLLISION, KIN
                                    LAW_NCOEF, _JIT, advance, R, XO, VO, CO, IR,
                                    contact_time_2d, contact_time_3d, image_count, image_shift,
                                    tree_build, tree_update)
-from roughgas.dsmc.kernels import prefetch
+from roughgas.core.jit import prefetch
 
 THREE_D = False  # @flag dimension == 3
 ROT = False  # @flag rotation

@@ -222,29 +222,20 @@ def _write_bytes_atomic(path: Path, data: bytes):
         raise
 
 
-def run_remote(client, todo, force: bool, progress=None, extras: str | None = None):
+def run_remote(client, todo, checkpoints=None, progress=None, extras: str | None = None):
     """Run the (scene_dict, out_dir, engine, checkpoint_every) tasks of ``todo`` on the cluster
-    and write their outputs here.  ``progress(n)``: called with the count of finished tasks.
-    A stale folder (only reached with ``force``) is cleared first; a folder with this very run's
-    checkpoint sends it along.  KeyboardInterrupt cancels every task that has not finished."""
-    from .ensemble import RUN_FILES, task_status
-    from .core.scene import scene_from_dict
+    and write their outputs here.  ``checkpoints``: for each task the bytes of the checkpoint
+    it resumes from, or None (the caller has decided, as :func:`roughgas.ensemble.run_tasks`
+    does, what runs, resumes or is cleared); ``progress(n)``: called with the count of finished
+    tasks.  KeyboardInterrupt cancels every task that has not finished."""
     distributed = _distributed()
     from .runner import code_fingerprint
     _check_workers(client, {t[2] for t in todo})
     _check_worker_memory(client, todo)
+    checkpoints = [None] * len(todo) if checkpoints is None else list(checkpoints)
     futures = {}
-    for t in todo:
+    for t, ck in zip(todo, checkpoints):
         scene_dict, out_dir, engine, every = t
-        out = Path(out_dir)
-        status, _ = task_status(scene_from_dict(scene_dict), out, engine)
-        if status == "stale" and force:
-            for name in RUN_FILES:
-                (out / name).unlink(missing_ok=True)
-            status = "new"
-        ck = (out / "checkpoint.npz").read_bytes() if status == "resume" else None
-        if extras is not None:
-            ck = None   # the report's special runs start from t = 0 (their histograms begin there)
         f = client.submit(remote_task, scene_dict, engine, every, ck, extras, pure=False,
                           key=f"roughgas-{Path(out_dir).name}-{len(futures)}-{os.getpid()}-{_time.time_ns()}")
         futures[f] = t

@@ -41,7 +41,7 @@ from .errors import UsageError
 from .runner import (CHECKPOINT, CheckpointError, InelasticCollapse, Interrupted, Runner,
                      code_fingerprint, load_checkpoint)
 
-__all__ = ["parse_seeds", "run_task", "run_tasks", "ensemble_table", "run_ensemble",
+__all__ = ["parse_seeds", "run_task", "run_tasks", "remote_inputs", "ensemble_table", "run_ensemble",
            "load_sweep", "run_sweep", "task_status", "StaleResult", "TasksInterrupted",
            "TasksCollapsed", "MAX_SEEDS"]
 
@@ -361,6 +361,22 @@ def run_tasks(tasks: list[tuple], executor: Executor | None = None, jobs: int | 
     return outs
 
 
+def remote_inputs(todo, force: bool, resume: bool = True) -> list:
+    """For tasks that go to a cluster: clear the folders of stale runs (only reached with
+    ``force``) and return, per task, the bytes of this very run's checkpoint to resume from
+    (None: from the start; always None without ``resume``)."""
+    out = []
+    for t in todo:
+        folder = Path(t[1])
+        status, _ = task_status(scene_from_dict(t[0]), folder, t[2])
+        if status == "stale":
+            if not force:
+                raise StaleResult(f"{folder}: stale; use --force to rerun")
+            _clear(folder)
+        out.append((folder / CHECKPOINT).read_bytes() if resume and status == "resume" else None)
+    return out
+
+
 def _check_memory(todo, workers: int):
     """Refuse, before anything runs, tasks of which ``workers`` at once would not fit in the
     memory available here (:mod:`roughgas.memory`): the largest, as many times as run at once."""
@@ -380,7 +396,7 @@ def _run_on_cluster(client, todo, force, tasks, show, total, reused, t0):
     from .cluster import run_remote
     progress = (lambda n: _progress_line(reused + n, total, reused, t0, n)) if show else None
     try:
-        run_remote(client, todo, force, progress=progress)
+        run_remote(client, todo, remote_inputs(todo, force), progress=progress)
     except (KeyboardInterrupt, Interrupted):
         raise _interrupted(tasks) from None
 

@@ -42,7 +42,7 @@ __all__ = ["Engine", "EngineError", "Status", "Snapshot", "COUNTERS", "C", "STAT
            "StateMismatch", "state_arrays", "state_to_arrays", "state_from_arrays"]
 
 #: the version of the layout of :attr:`Engine.state`; a checkpoint of another is refused
-STATE_SCHEMA = 3  # 3: the counter sliding_collisions
+STATE_SCHEMA = 4  # 3: the counter sliding_collisions; 4: the fast engine's packed records (rec, ints, events)
 
 
 class Status(enum.IntEnum):

@@ -26,11 +26,13 @@ import sys
 from pathlib import Path
 
 import numba
-from numba.core import caching
+from llvmlite import ir
+from numba.core import caching, cgutils, types
+from numba.extending import intrinsic
 
 from . import sources
 
-__all__ = ["jit", "JIT_OPTIONS", "cache_root", "cache_folder", "VARIANT_PREFIX", "variant_source",
+__all__ = ["jit", "prefetch", "JIT_OPTIONS", "cache_root", "cache_folder", "VARIANT_PREFIX", "variant_source",
            "load_variant"]
 
 BOUNDSCHECK = bool(int(os.environ.get("ROUGHGAS_BOUNDSCHECK", "0") or 0))
@@ -154,3 +156,28 @@ def load_variant(text: str, template_module: str, tag: str):
     sys.modules[spec.name] = mod
     spec.loader.exec_module(mod)
     return mod
+
+
+@intrinsic
+def prefetch(typingctx, arr, idx):
+    """A hint to the processor to bring the cache line of arr[idx] (1D) or arr[idx, 0] (2D)
+    into the cache (LLVM's llvm.prefetch, read, high locality): no effect on any value, only
+    on when memory is read.  The DSMC loop issues it for the candidates some steps ahead, the
+    fast engine for the cells of a scan and the tree path of an event at large N."""
+    if not isinstance(arr, types.Array) or not isinstance(idx, types.Integer):
+        return None
+    sig = types.void(arr, idx)
+
+    def codegen(context, builder, signature, args):
+        aryty = signature.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        index = context.cast(builder, args[1], signature.args[1], types.intp)
+        indices = [index] + [context.get_constant(types.intp, 0)] * (aryty.ndim - 1)
+        ptr = cgutils.get_item_pointer(context, builder, aryty, ary, indices, wraparound=False)
+        i32 = ir.IntType(32)
+        vptr = builder.bitcast(ptr, ir.IntType(8).as_pointer())
+        fnty = ir.FunctionType(ir.VoidType(), [vptr.type, i32, i32, i32])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")
+        builder.call(fn, [vptr, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
+        return context.get_dummy_value()
+    return sig, codegen

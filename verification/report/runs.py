@@ -65,7 +65,10 @@ def run_distribution_tasks(tasks, jobs=None, force: bool = False, snapshots: boo
         raise StaleResult(f"{stale[0][0][1]}: {stale[0][1]}; use --force to rerun")
     if executor is not None:
         from ...cluster import run_remote
-        run_remote(executor, [tuple(t) + (None,) * (4 - len(t)) for t in todo], force=True,
+        from ...ensemble import remote_inputs
+        todo = [tuple(t) + (None,) * (4 - len(t)) for t in todo]
+        # from t = 0 always: the histograms and pictures begin there
+        run_remote(executor, todo, remote_inputs(todo, force=True, resume=False),
                    extras="snapshots" if snapshots else "distributions")
     elif (jobs or 2) == 1 or len(todo) == 1:
         for t in todo:
