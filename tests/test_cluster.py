@@ -137,3 +137,19 @@ def test_scheduler_with_jobs_or_without_seeds_is_refused(tmp_path, capsys):
     assert main(["run", "--out", str(tmp_path / "b"), "--scheduler", "local:2", *SMALL]) == 2
     assert "--seeds" in capsys.readouterr().err
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_the_reports_special_runs_on_a_cluster_are_those_of_one_process(tmp_path, scheduler):
+    """Seed 1 of the Gaussian section (with distributions.csv) and of the large 2D system (with
+    pictures of the particles), as roughgas report --scheduler runs them."""
+    from roughgas.verification.report.runs import run_distribution_tasks
+    scene = load_scene(ROOT / "scenes" / "2d_small.toml", ["particles=200", "stop.temperature=0.3"])
+    for snapshots in (False, True):
+        here, there = tmp_path / f"here-{snapshots}", tmp_path / f"there-{snapshots}"
+        run_distribution_tasks([(scene.to_dict(), str(here), "fast", None)], jobs=1, snapshots=snapshots)
+        with distributed.Client(scheduler) as client:
+            run_distribution_tasks([(scene.to_dict(), str(there), "fast", None)], snapshots=snapshots,
+                                   executor=client)
+        a, b = files(here), files(there)
+        extra = [k for k in a if k.startswith("snapshots/")] if snapshots else ["distributions.csv"]
+        assert extra and all(k in a for k in extra) and a == b
