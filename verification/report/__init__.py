@@ -47,6 +47,12 @@ def _versions_line():
             f"scipy {scipy.__version__}, heyoka {heyoka.__version__}, pandas {pd.__version__}")
 
 
+#: wall seconds of the parts after the ensembles (the table "Wall times" less its first row),
+#: measured on this 2-core machine with the cores free: quick 149 s (2026-12-16, a fresh
+#: clone), paper 455 s (2026-12-16, f970214), smoke 103 s; they run here, not on a cluster
+REST_SECONDS = {"quick": 149.0, "paper": 455.0, "smoke": 103.0}
+
+
 def plan_message(plan: Plan, jobs=None, executor=None) -> str:
     """The up-front line: runs, predicted collisions and minutes (one pass of the cost model)."""
     where = f"{jobs or os.cpu_count()} processes"
@@ -55,9 +61,11 @@ def plan_message(plan: Plan, jobs=None, executor=None) -> str:
         jobs = workers(executor)
         where = f"a dask cluster of {jobs} workers"
     coll, est = estimate(plan.tasks, jobs)
+    rest = REST_SECONDS.get(plan.scale, 0.0)
     return (f"report ({plan.scale}): {len(plan.tasks)} simulation runs on {where}; "
-            f"the theory's collision clock predicts {coll:.3g} collisions, about {est / 60:.0f} minutes for "
-            f"the ensembles (plus a few minutes for the rest)")
+            f"about {(est + rest) / 60:.0f} minutes in all if the cores are free: {est / 60:.0f} for the "
+            f"ensembles (the theory's collision clock predicts {coll:.3g} collisions) and {rest / 60:.0f} for "
+            f"the rest (theory, cross-checks, hard cases, work-precision, figures; measured)")
 
 
 def _gaussian_section(plan: Plan, cache, doc, image, out):
