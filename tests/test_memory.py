@@ -17,7 +17,7 @@ from roughgas.runner import Runner
 ROOT = Path(__file__).resolve().parents[1]
 
 PEAK = """
-import json, resource, sys
+import json, sys
 from roughgas.core.scene import scene_from_dict
 from roughgas.memory import estimate
 from roughgas.runner import Runner
@@ -25,11 +25,18 @@ eng, dim, N, rho = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), float(sys.ar
 sc = scene_from_dict(dict(dimension=dim, particles=N, volume_fraction=rho, restitution=0.9,
                           tangential_restitution=0.0, equilibration=1.0, observables=["kurtosis"],
                           stop={"collisions_per_particle": 0.5}))
+def status(key):
+    for line in open("/proc/self/status"):
+        if line.startswith(key + ":"):
+            return int(line.split()[1]) * 1024
 Runner(sc.replace(particles=300), None, engine=eng).run()     # kernels loaded: a warm process
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 est = estimate(sc, eng)
+# the peak so far (compiling the kernels in a fresh clone can pass the run's own peak) reset
+with open("/proc/self/clear_refs", "w") as f:
+    f.write("5")
+base = status("VmRSS")
 Runner(sc, None, engine=eng).run()
-print(json.dumps({"estimate": est, "measured": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - base}))
+print(json.dumps({"estimate": est, "measured": status("VmHWM") - base}))
 """
 
 
