@@ -29,9 +29,7 @@ before any task is submitted.
 from __future__ import annotations
 
 import contextlib
-import io
 import os
-import sys
 import tempfile
 import time as _time
 from pathlib import Path
@@ -199,27 +197,8 @@ def write_outputs(out_dir, files: dict):
     for rel in order:
         path = out / rel
         path.parent.mkdir(parents=True, exist_ok=True)
-        data = files[rel]
-        if rel.endswith((".csv", ".json", ".toml")):
-            write_atomic(path, data.decode("utf-8"))
-        else:
-            _write_bytes_atomic(path, data)
+        write_atomic(path, files[rel])
     (out / "checkpoint.npz").unlink(missing_ok=True)
-
-
-def _write_bytes_atomic(path: Path, data: bytes):
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
 
 
 def run_remote(client, todo, checkpoints=None, progress=None, extras: str | None = None):

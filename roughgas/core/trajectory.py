@@ -63,16 +63,16 @@ def _umask() -> int:
     return mask
 
 
-def write_atomic(path: Path, text: str):
-    """Write text to path through a temporary file in the same folder and a rename.  The file
-    gets the permissions a plain open() would give it (0666 less the umask), not the 0600 of
-    the temporary file."""
+def write_atomic(path: Path, text: str | bytes):
+    """Write text (UTF-8) or bytes to path through a temporary file in the same folder and a
+    rename.  The file gets the permissions a plain open() would give it (0666 less the umask),
+    not the 0600 of the temporary file."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         os.fchmod(fd, 0o666 & ~_umask())
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
+        with os.fdopen(fd, "wb") as f:
+            f.write(text if isinstance(text, bytes) else text.encode("utf-8"))
         os.replace(tmp, path)
     except BaseException:
         try:
