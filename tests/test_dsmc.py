@@ -367,36 +367,41 @@ def hcs_a20(D, r, N, per_particle, skip):
 # only (abstracts; the tables of Santos & Montanero, Granular Matter 11, 157 (2009),
 # arXiv:0812.3022, were not reachable): Brilliantov & Poeschel, EPL 74, 424 (2006)
 # (cond-mat/0511483), the third Sonine coefficient a3 "is of the same order of magnitude as the
-# second Sonine coefficient a2".  So the accuracy is derived here instead, by the next order:
-# verification/sonine_smooth.py gives a2 and a3 of the two-term Sonine density exactly from the
-# project's collision rule (its first order is van Noije & Ernst's closed form to 1e-12).
+# second Sonine coefficient a2".  So the accuracy is derived here instead, by the next orders:
+# verification/sonine_smooth.py gives a2, a3 (and a4) of the two- (three-) term Sonine density
+# exactly from the project's collision rule (its first order is van Noije & Ernst's closed form
+# to 1e-12).
 #   delta1 = |a2(second order) - a2(first order)|: the error of van Noije & Ernst's a2;
-#   delta2 = delta1 |a3 / a2|: the error of the second order, estimated as the next term of a
-#            geometric series (each order's correction |a3/a2| times the one before).
-# At r = 0.9: delta1 = 10.5 % (2D) and 7.6 % (3D) of |a2|, delta2 = 3.3 % and 1.9 %.
-# Measured (N = 20000, 2000 collisions per particle, 2026-12-21), DSMC - second order:
-# 2D -0.00075 +- 0.00027 (r = 0.9), -0.00074 +- 0.00026 (0.8), +0.00134 +- 0.00035 (0.6);
-# 3D -0.00004 +- 0.00022 (0.9), -0.00020 +- 0.00021 (0.8), -0.00003 +- 0.00029 (0.6): within
-# delta2 everywhere (0.00089, 0.00146, 0.0034; 0.00028, 0.00051, 0.0012); DSMC - first order
-# is 13-16 standard errors in 2D, 5-11 in 3D.  Where a2 crosses zero (r ~ 0.7) |a3/a2| is no
-# measure of convergence, and at r = 0.5 the second order is off by 7 (3D) and 17 (2D)
-# standard errors (4 and 10 % of a2): those are not tested.
+#   delta2 = |a2(third order) - a2(second order)|: the error of the second order.
+# At r = 0.9: delta1 = 10.5 % (2D) and 7.6 % (3D) of |a2|, delta2 = 1.2 % and 0.7 %.
+# Measured (N = 20000, 2000 collisions per particle, 2026-12-21), DSMC - second order and
+# DSMC - third order, in standard errors:
+#   2D r = 0.9: -2.8, -1.4; 0.8: -2.9, -0.4; 0.7: -2.9, -1.7; 0.6: +3.8, -3.0
+#   3D r = 0.9: -0.2, +0.3; 0.8: -0.9, 0.0; 0.7: -0.7, -0.1; 0.6: -0.1, -2.5
+# all within delta2 and 4 standard errors (delta2 = 0.00036, 0.00064, 0.00034, 0.0024 in 2D,
+# 0.00011, 0.00020, 0.00014, 0.00068 in 3D); DSMC - first order is 13-16 standard errors in 2D,
+# 5-11 in 3D at r = 0.9, 0.8, 0.6.  Below, the orders alternate and converge slowly: at r = 0.5
+# (0.4) DSMC is +17 (+45) se above the second order and -11 (-30) se below the third in 2D, +7
+# (+22) and -6 (-12) se in 3D, so the two bracket it (test_validation_a20_bracketed).
 def sonine_accuracy(D, r):
-    """(first-order a2, second-order a2, delta1, delta2) of the smooth cooling state."""
+    """(first-order a2, second-order a2, third-order a2, delta1, delta2) of the smooth cooling
+    state."""
     first = van_noije_ernst_a2(D, r)
-    second, a3 = smooth_hcs(D, r, order=2)
-    delta1 = abs(second - first)
-    return first, second, delta1, delta1 * abs(a3 / second)
+    second = smooth_hcs(D, r, order=2)[0]
+    third = smooth_hcs(D, r, order=3)[0]
+    return first, second, third, abs(second - first), abs(third - second)
 
 
 def check_a20_against_sonine(D, r, mean, se):
-    first, second, delta1, delta2 = sonine_accuracy(D, r)
+    first, second, third, delta1, delta2 = sonine_accuracy(D, r)
     print(f"D={D} r={r}: DSMC a20 = {mean:.5f} +- {se:.5f}; first Sonine {first:.5f} "
-          f"(accuracy {delta1:.5f}), second {second:.5f} (accuracy {delta2:.5f})")
+          f"(accuracy {delta1:.5f}), second {second:.5f} (accuracy {delta2:.5f}), third {third:.5f}")
     # van Noije & Ernst's value within its accuracy (delta1, itself known to delta2)
     assert abs(mean - first) < delta1 + math.hypot(delta2, 4 * se), (mean, se, first, delta1)
-    # and the second order within its own
+    # the second order within its own, and the third within the second's (no closer bound is
+    # claimed for it: its own error would need the fourth order)
     assert abs(mean - second) < math.hypot(delta2, 4 * se), (mean, se, second, delta2)
+    assert abs(mean - third) < math.hypot(delta2, 4 * se), (mean, se, third, delta2)
 
 
 @pytest.mark.parametrize("D", [2, 3])
@@ -411,10 +416,24 @@ def test_late_time_a20_of_smooth_inelastic_gas_is_van_noije_ernsts_a2(D):
 # ------------------------------------------------------------------ validation (long) --
 @pytest.mark.validation
 @pytest.mark.parametrize("D", [2, 3])
-@pytest.mark.parametrize("r", [0.9, 0.8, 0.6])
+@pytest.mark.parametrize("r", [0.9, 0.8, 0.7, 0.6])
 def test_validation_a20_precise(D, r):
     mean, se = hcs_a20(D, r, N=20000, per_particle=2000, skip=20)
     check_a20_against_sonine(D, r, mean, se)
+
+
+@pytest.mark.validation
+@pytest.mark.parametrize("D", [2, 3])
+@pytest.mark.parametrize("r", [0.5, 0.4])
+def test_validation_a20_bracketed(D, r):
+    """Strong dissipation: the Sonine orders alternate, and DSMC's a20 lies between the second
+    and the third order, more than 4 standard errors from each: the truncation error of either
+    is then at most |a2(3) - a2(2)| (8 to 29 % of a2 at r = 0.5 and 0.4)."""
+    mean, se = hcs_a20(D, r, N=20000, per_particle=2000, skip=20)
+    _, second, third, _, _ = sonine_accuracy(D, r)
+    print(f"D={D} r={r}: DSMC a20 = {mean:.5f} +- {se:.5f}; second {second:.5f}, third {third:.5f}")
+    lo, hi = sorted((second, third))
+    assert lo + 4 * se < mean < hi - 4 * se, (mean, se, second, third)
 
 
 @pytest.mark.validation
