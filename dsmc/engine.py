@@ -87,7 +87,7 @@ import numpy as np
 
 from ..core.engine import COUNTERS, C, Engine, aligned
 from ..core.initial import initial_positions_velocities
-from ..core.observables import sum_squares
+from ..core.observables import sum_squares, times_power_of_two  # noqa: F401 (tests import it here)
 from ..core.scene import SceneError, lattice_sites_per_side
 from ..core.units import RADIUS, number_density
 from . import kernels as K
@@ -127,16 +127,6 @@ def mean_flux_factor(dim: int) -> float:
 def collision_rate_constant(dim: int, volume_fraction: float, particles: int) -> float:
     """k of the pair rate k E_n[max(0, -g.n)]: G sqrt(pi) / (2 (N - 1)) (module docstring)."""
     return time_scale(dim, volume_fraction) * math.sqrt(math.pi) / (2.0 * (particles - 1))
-
-
-def times_power_of_two(a: np.ndarray, e: int) -> np.ndarray:
-    """a * 2^e as a new array, bit for bit np.ldexp(a, e) (a product with a power of two is
-    rounded once, as ldexp's result is), but as one multiplication where 2^e is a normal float64:
-    numpy's ldexp is not vectorized and took 4 times as long on the strided views of the packed
-    record (N = 10^6)."""
-    if -1022 <= e <= 1023:
-        return a * math.ldexp(1.0, e)
-    return np.ldexp(a, e)
 
 
 @dataclass

@@ -379,7 +379,7 @@ def hcs_a20(D, r, N, per_particle, skip):
 #   2D r = 0.9: -2.8, -1.4; 0.8: -2.9, -0.4; 0.7: -2.9, -1.7; 0.6: +3.8, -3.0
 #   3D r = 0.9: -0.2, +0.3; 0.8: -0.9, 0.0; 0.7: -0.7, -0.1; 0.6: -0.1, -2.5
 # all within delta2 and 4 standard errors (delta2 = 0.00036, 0.00064, 0.00034, 0.0024 in 2D,
-# 0.00011, 0.00020, 0.00014, 0.00068 in 3D); DSMC - first order is 13-16 standard errors in 2D,
+# 0.00011, 0.00020, 0.00014, 0.00068 in 3D); DSMC - first order is 13-17 standard errors in 2D,
 # 5-11 in 3D at r = 0.9, 0.8, 0.6.  Below, the orders alternate and converge slowly: at r = 0.5
 # (0.4) DSMC is +17 (+45) se above the second order and -11 (-30) se below the third in 2D, +7
 # (+22) and -6 (-12) se in 3D, so the two bracket it (test_validation_a20_bracketed).
@@ -396,21 +396,28 @@ def check_a20_against_sonine(D, r, mean, se):
     first, second, third, delta1, delta2 = sonine_accuracy(D, r)
     print(f"D={D} r={r}: DSMC a20 = {mean:.5f} +- {se:.5f}; first Sonine {first:.5f} "
           f"(accuracy {delta1:.5f}), second {second:.5f} (accuracy {delta2:.5f}), third {third:.5f}")
-    # van Noije & Ernst's value within its accuracy (delta1, itself known to delta2)
-    assert abs(mean - first) < delta1 + math.hypot(delta2, 4 * se), (mean, se, first, delta1)
-    # the second order within its own, and the third within the second's (no closer bound is
-    # claimed for it: its own error would need the fourth order)
+    # the second order within its accuracy, and the third within the second's (no closer bound
+    # is claimed for it: its own error would need the fourth order)
     assert abs(mean - second) < math.hypot(delta2, 4 * se), (mean, se, second, delta2)
     assert abs(mean - third) < math.hypot(delta2, 4 * se), (mean, se, third, delta2)
+    # van Noije & Ernst's value within its accuracy delta1 = |second - first| (the issue's
+    # check; it follows from the first assertion by the triangle inequality, so it comes after
+    # it, and a failure above blames the second order, not the first)
+    assert abs(mean - first) < delta1 + math.hypot(delta2, 4 * se), (mean, se, first, delta1)
 
 
 @pytest.mark.parametrize("D", [2, 3])
 def test_late_time_a20_of_smooth_inelastic_gas_is_van_noije_ernsts_a2(D):
-    """Within the accuracy of the first Sonine approximation, derived from the second one."""
+    """Within the accuracy of the first Sonine approximation, derived from the second one, at
+    r = 0.9.  N = 20000 to 1000 collisions per particle (about 2 s): the standard error must be
+    small enough that 4 se is below the first order's error delta1 in 2D (so that van Noije &
+    Ernst's value and the second order are told apart there; in 3D delta1 is 0.0011, about
+    3 se: the validation runs, twice as long, resolve it)."""
     r = 0.9
-    mean, se = hcs_a20(D, r, N=4000, per_particle=400, skip=20)
+    mean, se = hcs_a20(D, r, N=20000, per_particle=1000, skip=20)
     check_a20_against_sonine(D, r, mean, se)
-    assert se < 0.2 * abs(van_noije_ernst_a2(D, r))   # the test can resolve a2 at all
+    delta1 = sonine_accuracy(D, r)[3]
+    assert 4 * se < (delta1 if D == 2 else 2 * delta1), (se, delta1)
 
 
 # ------------------------------------------------------------------ validation (long) --

@@ -367,7 +367,52 @@ def test_cumulants_do_not_depend_on_how_far_the_gas_has_cooled(D):
         assert got == ref, (k, got, ref)
 
 
+@pytest.mark.parametrize("D", [2, 3])
+def test_cumulants_of_subnormal_spins_and_of_a_gas_at_rest(D):
+    """Spins below 2^-1024 (subnormal floats: the power of two that scales them up is beyond the
+    float64 range, and math.ldexp raised OverflowError for it): integers times 2^-1060 are
+    exact subnormals, and give the cumulants of the integers bit for bit.  A gas at rest gives
+    NaN, not an error."""
+    rng = np.random.default_rng(11)
+    N = 300
+    v = rng.standard_normal((N, D))
+    k = rng.integers(-4000, 4000, size=(N, 1 if D == 2 else 3)).astype(float)
+    tiny = k * math.ldexp(1.0, -1060)
+    assert 0.0 < np.max(np.abs(tiny)) < math.ldexp(1.0, -1024)
+    assert np.array_equal(tiny * math.ldexp(1.0, 1000) * math.ldexp(1.0, 60), k)   # exact
+    names = [n for n in ("a02", "a11", "vw_alignment") if D in OBSERVABLES[n].dimensions]
+    for n in names:
+        got = OBSERVABLES[n].function(snap(v, tiny), None)
+        want = OBSERVABLES[n].function(snap(v, k), None)
+        assert math.isfinite(want) and got == want, (n, got, want)
+    rest = np.zeros((N, D))
+    for n in ("a20", "kurtosis"):
+        assert math.isnan(OBSERVABLES[n].function(snap(rest, None), None)), n
+
+
 def test_a_stop_temperature_below_the_normal_floats_is_refused():
     with pytest.raises(SceneError, match="smallest normal float64"):
         scene_from_dict(dict(dimension=2, particles=100, volume_fraction=0.1,
                              stop={"temperature": 1e-310}))
+    # the last sample may lie 10^(2/per_decade) below the stop value: with one sample per
+    # decade the bound is 4 * 2.2e-308 * 100 = 8.9e-306
+    with pytest.raises(SceneError, match="smallest normal float64"):
+        scene_from_dict(dict(dimension=2, particles=100, volume_fraction=0.1,
+                             sampling={"per_decade": 1}, stop={"temperature": 1e-306}))
+    scene_from_dict(dict(dimension=2, particles=100, volume_fraction=0.1,
+                         sampling={"per_decade": 1}, stop={"temperature": 1e-305}))
+
+
+def test_the_lowest_accepted_stop_temperature_writes_normal_floats_only():
+    """DSMC (which cools exactly that far), r = 0.5, one sample per decade, stopped at the lowest
+    accepted stop.temperature: every T written is a normal float64, and the last is below the
+    stop value (the run stopped on temperature)."""
+    import sys
+
+    sc = scene_from_dict(dict(dimension=2, particles=500, volume_fraction=0.01, restitution=0.5,
+                              tangential_restitution=-1.0, sampling={"per_decade": 1},
+                              stop={"temperature": 1e-305, "time": 1e300,
+                                    "collisions_per_particle": 1e6}))
+    T = run(sc, engine="dsmc").samples["T"].to_numpy()
+    assert T[-1] <= 1e-305 < T[-2]
+    assert np.all(T >= sys.float_info.min), T.min()

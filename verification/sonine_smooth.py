@@ -175,7 +175,7 @@ def smooth_hcs(dim: int, r: float, order: int = 2, linear: bool = True) -> tuple
     unknowns = list(sp.symbols([f"a{k}" for k in range(2, order + 2)]))
     # order 1 from the order-2 moments with a3 = 0 (the a's beyond the order are zero)
     dropped = {a: 0 for a in sp.symbols([f"a{k}" for k in range(order + 2, max(order, 2) + 2)])}
-    cn = sp.Rational(1, 1) * (1 + sp.nsimplify(r)) / 2
+    cn = (1 + sp.Rational(repr(float(r)))) / 2     # r as the decimal it is written as (0.9 -> 9/10)
     L = {k: sp.expand(v.subs(cn_, cn).subs(dropped)) for k, v in lam.items()}
     M = {k: sp.expand(v.subs(dropped)) for k, v in mom.items()}
     eqs = [sp.expand(L[2 * p] * M[2] - p * L[2] * M[2 * p]) for p in range(2, order + 2)]

@@ -259,14 +259,20 @@ def _validate(s: Scene):
     if len(set(s.observables)) != len(s.observables):
         _fail("observables", list(s.observables), "must not repeat a name")
     _number("stop.temperature", s.stop.temperature, lo=0.0, hi=1.0, lo_open=True)
-    if s.stop.temperature < sys.float_info.min:
-        _fail("stop.temperature", s.stop.temperature,
-              f"is below the smallest normal float64, {sys.float_info.min:.4g}: T would be "
-              "written with fewer than 53 significant bits")
     _number("stop.collisions_per_particle", s.stop.collisions_per_particle, lo=0.0, lo_open=True)
     _number("stop.time", s.stop.time, lo=0.0, lo_open=True)
     _number("sampling.first", s.sampling.first, lo=0.0, lo_open=True)
     _number("sampling.per_decade", s.sampling.per_decade, lo=1, hi=1000, integer=True)
+    # the run ends at the first sample with T <= stop.temperature, which lies below it by up to
+    # the factor 10^(2/per_decade) by which T ~ t^-2 falls from one sample to the next (at
+    # most: a cooling rate that is constant, or falls, cools more slowly); 4 for margin
+    floor = 4.0 * sys.float_info.min * 10.0 ** (2.0 / s.sampling.per_decade)
+    if s.stop.temperature < floor:
+        _fail("stop.temperature", s.stop.temperature,
+              f"is below {floor:.4g}: the last sample (T up to 10^(2/per_decade) below "
+              f"stop.temperature, per_decade = {s.sampling.per_decade}) could fall below the "
+              f"smallest normal float64, {sys.float_info.min:.4g}, and T would be written with "
+              "fewer than 53 significant bits")
     L = s.box_length
     if L <= 2.0:
         _fail("particles", s.particles,
