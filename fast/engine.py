@@ -21,10 +21,25 @@ from ..core.initial import initial_positions_velocities
 from ..core.units import moment_of_inertia
 from . import kernels as K
 
-__all__ = ["FastEngine", "FastState", "CELL_OCCUPANCY"]
+__all__ = ["FastEngine", "FastState", "CELL_OCCUPANCY", "cell_occupancy"]
 
-#: target particles per cell (measured: roughgas bench; see README)
-CELL_OCCUPANCY = float(os.environ.get("ROUGHGAS_CELL_OCCUPANCY", "0.2"))
+#: ROUGHGAS_CELL_OCCUPANCY, if set, replaces the measured rule of cell_occupancy (experiments)
+_OCCUPANCY_OVERRIDE = os.environ.get("ROUGHGAS_CELL_OCCUPANCY") or None
+#: target particles per cell in 3D, at every density (measured: roughgas bench; see README)
+CELL_OCCUPANCY = float(_OCCUPANCY_OVERRIDE) if _OCCUPANCY_OVERRIDE else 0.2
+
+
+def cell_occupancy(dim: int, volume_fraction: float) -> float:
+    """Target particles per cell (the cells are at least 1 diameter wide whatever this asks).
+    Measured with roughgas bench (chunk medians, 3 interleaved runs each, README): 3D 0.2 at
+    volume fractions 0.0021 to 0.25; 2D 0.5 (0.1/phi)^(1/3), 1.08 at phi = 0.01, 0.5 at 0.1,
+    0.37 at 0.25 (cells of 1.08 diameters there): in 2D a scan covers 9 cells, not 27, so wider
+    cells (fewer crossings) pay in dilute gases."""
+    if _OCCUPANCY_OVERRIDE:
+        return float(_OCCUPANCY_OVERRIDE)
+    if dim == 2:
+        return 0.5 * (0.1 / volume_fraction) ** (1.0 / 3.0)
+    return CELL_OCCUPANCY
 
 
 def _view(fn, doc):
@@ -100,10 +115,11 @@ class FastEngine(Engine):
     def __init__(self, scene, log_capacity: int = 0):
         D, N = scene.dimension, scene.particles
         L = scene.box_length
-        # Cells of side >= 1 diameter holding about CELL_OCCUPANCY particles: in a dilute gas
+        # Cells of side >= 1 diameter holding about cell_occupancy() particles: in a dilute gas
         # 1-diameter cells would make every free flight cross ~ (mean free path) cells.  The
         # cell size changes only the scheduling, never an event (contact times are canonical).
-        width = max(1.0 + 1e-9, (CELL_OCCUPANCY / (N / L ** D)) ** (1.0 / D))
+        occupancy = cell_occupancy(D, scene.volume_fraction)
+        width = max(1.0 + 1e-9, (occupancy / (N / L ** D)) ** (1.0 / D))
         self.nside = int(math.floor(L / width))
         self.allpairs = self.nside < 3
         if self.allpairs:

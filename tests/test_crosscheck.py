@@ -21,6 +21,9 @@ CASES = {
                              tangential_restitution=1.0),
     "3d-dilute-large-cells": dict(dimension=3, particles=400, volume_fraction=0.004, restitution=0.95,
                                   tangential_restitution=0.5),
+    # 2D dilute: cells of about one particle (fast.engine.cell_occupancy), 19 per side
+    "2d-dilute-large-cells": dict(dimension=2, particles=400, volume_fraction=0.01, restitution=0.95,
+                                  tangential_restitution=0.3),
     "2d-tc-model": dict(dimension=2, particles=200, volume_fraction=0.4, restitution=0.3,
                         tangential_restitution=0.0, contact_time=0.01),
     "3d-smooth-dissipative-tc": dict(dimension=3, particles=150, volume_fraction=0.25,

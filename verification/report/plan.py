@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ... import theory
-from ...fast.engine import CELL_OCCUPANCY
+from ...fast.engine import cell_occupancy
 from ...theory.solve import exact_state_at_s
 
 __all__ = ["SCALES", "SYSTEMS", "FIG9_R", "BETAS_2D", "BETAS_3D", "Ensemble", "Plan", "make_plan",
@@ -336,7 +336,7 @@ def planned_seconds(d: dict, engine: str = "fast") -> float:
         return planned_collisions(d) * COST_DSMC_COLLISION + COST_DSMC_RUN
     dim = d["dimension"]
     n = theory.number_density(dim, d["volume_fraction"])
-    w = max(1.0, (CELL_OCCUPANCY / n) ** (1.0 / dim))
+    w = max(1.0, (cell_occupancy(dim, d["volume_fraction"]) / n) ** (1.0 / dim))
     G = theory.time_scale(dim, d["volume_fraction"])
     coll = planned_collisions(d)
     cross = coll * 2 * dim * math.sqrt(2 / math.pi) / (w * G)
