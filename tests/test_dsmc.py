@@ -368,42 +368,40 @@ def hcs_a20(D, r, N, per_particle, skip):
 # arXiv:0812.3022, were not reachable): Brilliantov & Poeschel, EPL 74, 424 (2006)
 # (cond-mat/0511483), the third Sonine coefficient a3 "is of the same order of magnitude as the
 # second Sonine coefficient a2".  So the accuracy is derived here instead, by the next orders:
-# verification/sonine_smooth.py gives a2, a3 (and a4) of the two- (three-) term Sonine density
-# exactly from the project's collision rule (its first order is van Noije & Ernst's closed form
-# to 1e-12).
-#   delta1 = |a2(second order) - a2(first order)|: the error of van Noije & Ernst's a2;
-#   delta2 = |a2(third order) - a2(second order)|: the error of the second order.
-# At r = 0.9: delta1 = 10.5 % (2D) and 7.6 % (3D) of |a2|, delta2 = 1.2 % and 0.7 %.
-# Measured (N = 20000, 2000 collisions per particle, 2026-12-21), DSMC - second order and
-# DSMC - third order, in standard errors:
-#   2D r = 0.9: -2.8, -1.4; 0.8: -2.9, -0.4; 0.7: -2.9, -1.7; 0.6: +3.8, -3.0
-#   3D r = 0.9: -0.2, +0.3; 0.8: -0.9, 0.0; 0.7: -0.7, -0.1; 0.6: -0.1, -2.5
-# all within delta2 and 4 standard errors (delta2 = 0.00036, 0.00064, 0.00034, 0.0024 in 2D,
-# 0.00011, 0.00020, 0.00014, 0.00068 in 3D); DSMC - first order is 13-17 standard errors in 2D,
-# 5-11 in 3D at r = 0.9, 0.8, 0.6.  Below, the orders alternate and converge slowly: at r = 0.5
-# (0.4) DSMC is +17 (+45) se above the second order and -11 (-30) se below the third in 2D, +7
-# (+22) and -6 (-12) se in 3D, so the two bracket it (test_validation_a20_bracketed).
+# verification/sonine_smooth.py gives a2 of the Sonine densities of 1 to 4 terms exactly from
+# the project's collision rule (its first order is van Noije & Ernst's closed form to 1e-12).
+# The error of order n is estimated by |a2(4) - a2(n)|, that of the fourth by its last
+# correction |a2(4) - a2(3)| (the third order's |a2(3) - a2(2)| understates the second order's
+# error by up to 2.5 times in 2D: DSMC said so).  At r = 0.9 van Noije & Ernst's a2 is off by
+# 10.7 % (2D) and 7.8 % (3D) of a2(4).
+# Measured (N = 20000, 2000 collisions per particle, 2026-12-21), DSMC - second, third and
+# fourth order, in standard errors:
+#   2D r = 0.9: -2.8, -1.4, -1.2; 0.8: -2.9, -0.4, +0.1; 0.7: -2.9, -1.7, -0.8; 0.6: +3.8, -3.0, +1.6
+#   3D r = 0.9: -0.2, +0.3, +0.4; 0.8: -0.9, 0.0, +0.2; 0.7: -0.7, -0.1, +0.2; 0.6: -0.1, -2.5, -1.2
+# DSMC - first order is 13-17 standard errors in 2D, 5-11 in 3D at r = 0.9, 0.8, 0.6 (15 and 8 at
+# 0.7).  Below, the orders alternate without settling (2D r = 0.4: a2 = 0.093, 0.126, 0.094 at
+# orders 2, 3, 4): at r = 0.5 (0.4) DSMC is +17 (+45) se above the second order and -11 (-30) se
+# below the third in 2D, +7 (+22) and -6 (-12) se in 3D, so the two bracket it
+# (test_validation_a20_bracketed).
 def sonine_accuracy(D, r):
-    """(first-order a2, second-order a2, third-order a2, delta1, delta2) of the smooth cooling
-    state."""
-    first = van_noije_ernst_a2(D, r)
-    second = smooth_hcs(D, r, order=2)[0]
-    third = smooth_hcs(D, r, order=3)[0]
-    return first, second, third, abs(second - first), abs(third - second)
+    """(a2 of orders 1, 2, 3, 4, and the estimated errors |a2(4) - a2(n)| of orders 1, 2, 3 and
+    |a2(4) - a2(3)| of the fourth) of the smooth cooling state."""
+    orders = (van_noije_ernst_a2(D, r),) + tuple(smooth_hcs(D, r, order=k)[0] for k in (2, 3, 4))
+    best = orders[3]
+    errors = tuple(abs(best - x) for x in orders[:3]) + (abs(best - orders[2]),)
+    return orders, errors
 
 
 def check_a20_against_sonine(D, r, mean, se):
-    first, second, third, delta1, delta2 = sonine_accuracy(D, r)
-    print(f"D={D} r={r}: DSMC a20 = {mean:.5f} +- {se:.5f}; first Sonine {first:.5f} "
-          f"(accuracy {delta1:.5f}), second {second:.5f} (accuracy {delta2:.5f}), third {third:.5f}")
-    # the second order within its accuracy, and the third within the second's (no closer bound
-    # is claimed for it: its own error would need the fourth order)
-    assert abs(mean - second) < math.hypot(delta2, 4 * se), (mean, se, second, delta2)
-    assert abs(mean - third) < math.hypot(delta2, 4 * se), (mean, se, third, delta2)
-    # van Noije & Ernst's value within its accuracy delta1 = |second - first| (the issue's
-    # check; it follows from the first assertion by the triangle inequality, so it comes after
-    # it, and a failure above blames the second order, not the first)
-    assert abs(mean - first) < delta1 + math.hypot(delta2, 4 * se), (mean, se, first, delta1)
+    orders, errors = sonine_accuracy(D, r)
+    print(f"D={D} r={r}: DSMC a20 = {mean:.5f} +- {se:.5f}; Sonine orders 1-4 "
+          + ", ".join(f"{x:.5f} (error {e:.5f})" for x, e in zip(orders, errors)))
+    # the fourth order, where the series has settled, within its last correction
+    assert abs(mean - orders[3]) < math.hypot(errors[3], 4 * se), (mean, se, orders[3], errors[3])
+    # van Noije & Ernst's value within its estimated error (the issue's check: it follows from
+    # the assertion above by the triangle inequality, and is stated for the record; that DSMC
+    # resolves this error at all is test_validation_a20_precise's last assertion)
+    assert abs(mean - orders[0]) < errors[0] + math.hypot(errors[3], 4 * se), (mean, se, orders[0])
 
 
 @pytest.mark.parametrize("D", [2, 3])
@@ -416,7 +414,7 @@ def test_late_time_a20_of_smooth_inelastic_gas_is_van_noije_ernsts_a2(D):
     r = 0.9
     mean, se = hcs_a20(D, r, N=20000, per_particle=1000, skip=20)
     check_a20_against_sonine(D, r, mean, se)
-    delta1 = sonine_accuracy(D, r)[3]
+    delta1 = sonine_accuracy(D, r)[1][0]   # van Noije & Ernst's error
     assert 4 * se < (delta1 if D == 2 else 2 * delta1), (se, delta1)
 
 
@@ -427,6 +425,9 @@ def test_late_time_a20_of_smooth_inelastic_gas_is_van_noije_ernsts_a2(D):
 def test_validation_a20_precise(D, r):
     mean, se = hcs_a20(D, r, N=20000, per_particle=2000, skip=20)
     check_a20_against_sonine(D, r, mean, se)
+    # and DSMC resolves van Noije & Ernst's error: the check above is not vacuous
+    (first, *_), _ = sonine_accuracy(D, r)
+    assert abs(mean - first) > 4 * se, (mean, se, first)
 
 
 @pytest.mark.validation
@@ -437,7 +438,7 @@ def test_validation_a20_bracketed(D, r):
     and the third order, more than 4 standard errors from each: the truncation error of either
     is then at most |a2(3) - a2(2)| (8 to 29 % of a2 at r = 0.5 and 0.4)."""
     mean, se = hcs_a20(D, r, N=20000, per_particle=2000, skip=20)
-    _, second, third, _, _ = sonine_accuracy(D, r)
+    (_, second, third, _), _ = sonine_accuracy(D, r)
     print(f"D={D} r={r}: DSMC a20 = {mean:.5f} +- {se:.5f}; second {second:.5f}, third {third:.5f}")
     lo, hi = sorted((second, third))
     assert lo + 4 * se < mean < hi - 4 * se, (mean, se, second, third)

@@ -68,16 +68,20 @@ def test_cooling_rate_coefficients_of_every_cumulant(D):
     particle's a_p S_p(c^2) gives the relative velocity the weight 2^-p a_p S_p(g^2/4)
     (convolution of a Laguerre term with a Gaussian), and <x^s S_p(x)> = (-1)^p binom(s, p) under
     the Gamma(D/2) weight (s = 3/2 here), so Lambda_2(a) / Lambda_2(0) = 1 + sum_p 2 (-1)^p
-    binom(3/2, p) 2^-p a_p: 3/16, 1/64 and 3/1024 for p = 2, 3, 4 in any dimension (3/16 is van
-    Noije & Ernst's).  An independent closed form for the a3 and a4 terms that the Monte Carlo
+    binom(3/2, p) 2^-p a_p: 3/16, 1/64, 3/1024 and 3/4096 for p = 2 .. 5 in any dimension (3/16 is
+    van Noije & Ernst's).  An independent closed form for the a3 and a4 terms that the Monte Carlo
     below resolves only coarsely."""
-    lam, _ = collisional_moments(D, 3, True)
-    base = lam[2].subs({a2: 0, a3: 0, a4: 0})
-    ratio = sp.Poly(sp.expand(sp.cancel(lam[2] / base)), a2, a3, a4)
-    for p, a in ((2, a2), (3, a3), (4, a4)):
+    a5 = sp.Symbol("a5")
+    lam, mom = collisional_moments(D, 4, True)
+    base = lam[2].subs({a2: 0, a3: 0, a4: 0, a5: 0})
+    ratio = sp.Poly(sp.expand(sp.cancel(lam[2] / base)), a2, a3, a4, a5)
+    for p, a in ((2, a2), (3, a3), (4, a4), (5, a5)):
         want = 2 * (-1) ** p * sp.binomial(sp.Rational(3, 2), p) / 2 ** p
         assert ratio.coeff_monomial(a) == want
-    assert want == sp.Rational(3, 1024)
+    assert want == sp.Rational(3, 4096)
+    # and the tenth moment of the four-term density
+    assert sp.expand(mom[10] - D * (D + 2) * (D + 4) * (D + 6) * (D + 8)
+                     * (1 + 10 * a2 - 10 * a3 + 5 * a4 - a5)) == 0
 
 
 @pytest.mark.parametrize("D,order", [(2, 2), (3, 2), (2, 3)])
@@ -94,8 +98,8 @@ def test_the_linear_weight_changes_only_the_products_of_cumulants(D, order):
 
 @pytest.mark.parametrize("D", [2, 3])
 def test_elastic_gas_is_maxwellian_at_every_order(D):
-    for order in (1, 2, 3):
-        for linear in ((True, False) if order < 3 or D == 2 else (True,)):
+    for order in (1, 2, 3, 4):
+        for linear in ((True, False) if order < 3 or (D == 2 and order == 3) else (True,)):
             x = smooth_hcs(D, 1.0, order=order, linear=linear)
             assert len(x) == max(2, order)
             assert all(abs(y) < 1e-15 for y in x)
@@ -103,14 +107,16 @@ def test_elastic_gas_is_maxwellian_at_every_order(D):
 
 @pytest.mark.parametrize("D", [2, 3])
 def test_each_order_corrects_less_than_the_one_before_near_elastic(D):
-    """r = 0.99 and 0.9: |a2(3) - a2(2)| < |a2(2) - a2(1)| / 4, and the third order keeps the
+    """r = 0.99 and 0.9: |a2(n+1) - a2(n)| < |a2(n) - a2(n-1)| / 4 (n = 2, 3), and the third order keeps the
     second order's a3 to 15 %: the series converges there (tests/test_dsmc.py: at r <= 0.6 it
     alternates)."""
     for r in (0.99, 0.9):
         o1 = smooth_hcs(D, r, order=1)[0]
         o2, b2 = smooth_hcs(D, r, order=2)
         o3, b3, c3 = smooth_hcs(D, r, order=3)
+        o4 = smooth_hcs(D, r, order=4)[0]
         assert abs(o3 - o2) < abs(o2 - o1) / 4
+        assert abs(o4 - o3) < abs(o3 - o2) / 4
         assert abs(b3 - b2) < 0.15 * abs(b2)
         assert abs(c3) < abs(b3)
 
@@ -132,7 +138,7 @@ def test_second_order_corrections_are_small_near_elastic_and_same_sign_as_a2(D):
 def test_bad_arguments_are_refused(args):
     with pytest.raises(ValueError):
         smooth_hcs(*args)
-    for order in (0, 4):
+    for order in (0, 5):
         with pytest.raises(ValueError):
             smooth_hcs(2, 0.9, order=order)
 
@@ -172,9 +178,9 @@ def test_collisional_moments_against_monte_carlo_of_the_collision_rule(D):
         e1, e2 = (v1 ** 2).sum(0), (v2 ** 2).sum(0)
         e1p, e2p = (v1p ** 2).sum(0), (v2p ** 2).sum(0)
         for k in (0, 2, 3, 4):
-            wk = 2.0 if k == 0 else (sonine_polynomial(k, al, e1 / 2) + sonine_polynomial(k, al, e2 / 2))
+            wk = 1.0 if k == 0 else (sonine_polynomial(k, al, e1 / 2) + sonine_polynomial(k, al, e2 / 2))
             for p in (1, 2, 3, 4):
-                x = flux * (e1p ** p + e2p ** p - e1 ** p - e2 ** p) * (wk if k else 1.0)
+                x = flux * (e1p ** p + e2p ** p - e1 ** p - e2 ** p) * wk
                 s, s2 = sums.get((k, p), (0.0, 0.0))
                 sums[(k, p)] = (s + x.sum(), s2 + (x * x).sum())
         n_total += n

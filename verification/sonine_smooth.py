@@ -1,10 +1,10 @@
 """How accurate is van Noije & Ernst's first Sonine a2 of smooth inelastic particles?  The
-second and third Sonine approximations, derived exactly from the project's collision rule,
-answer it.
+second, third and fourth Sonine approximations, derived exactly from the project's collision
+rule, answer it.
 
-One abstraction: :func:`smooth_hcs` gives the cumulants (a2, a3, a4) of the homogeneous cooling
+One abstraction: :func:`smooth_hcs` gives the cumulants (a2, ..., a5) of the homogeneous cooling
 state of smooth inelastic disks or spheres (beta = -1) under the Boltzmann-Enskog equation
-(molecular chaos, as DSMC keeps it), in the Sonine approximation of a chosen order n = 1, 2, 3:
+(molecular chaos, as DSMC keeps it), in the Sonine approximation of a chosen order n = 1 .. 4:
 
     f(c) = f_M(c) [1 + a2 S2(c^2) + ... + a_(n+1) S_(n+1)(c^2)],   c = v / sqrt(2 T),
 
@@ -19,22 +19,25 @@ engines measure.
   (reproduced exactly: tests/test_sonine_smooth.py);
 * ``order=2, linear=True``: a2 and a3 from the stationarity of <v^4> and <v^6>, products
   dropped (the second Sonine approximation, as in Brilliantov & Poeschel, EPL 74, 424 (2006));
-* ``order=3, linear=True``: a2, a3 and a4 from <v^4>, <v^6> and <v^8>;
+* ``order=3, linear=True``: a2, a3 and a4 from <v^4>, <v^6> and <v^8>; ``order=4``: a2 .. a5
+  from <v^4> .. <v^10>;
 * ``linear=False``: the same conditions with the exact collisional moments of the Sonine
   density (quadratic in the a's), solved by Newton's method (order 3 in 3D: about 40 s of
-  sympy; the linear theory needs the linear part of the weight only, 2 s).
+  sympy, order 4 in 2D 12 s and in 3D minutes; the linear theory needs the linear part of the
+  weight only: order 4 in 3D 6 s).
 
-The difference between consecutive orders estimates the truncation error of the lower one: the
-accuracy of van Noije & Ernst's a2 that the literature reachable here does not state as a
-number (tests/test_dsmc.py, against DSMC: for r >= 0.7 the third order is within 1.7 standard
-errors of DSMC; for r <= 0.6 the orders alternate, and at r = 0.5 and 0.4 DSMC lies between the
+The distance of an order to the highest one estimates its truncation error, and the last
+correction that of the highest: the accuracy of van Noije & Ernst's a2 that the literature
+reachable here does not state as a number (tests/test_dsmc.py, against DSMC: for r >= 0.6 the
+fourth order is within 1.6 standard errors of DSMC, and for r >= 0.7 its last correction is
+below 3e-4; at r = 0.5 and 0.4 the orders alternate without settling, and DSMC lies between the
 second and the third).
 
 Derivation (as :mod:`.sonine_derivation`, which it follows): the rate of change of <psi> is
 proportional to E_M[(1 + W(1))(1 + W(2)) |g_x| Theta(-g_x) (psi(v1') + psi(v2') - psi(v1) -
 psi(v2))] with the contact normal fixed at e_x (isotropy), E_M the expectation over two
 Maxwellians at T = 1 (v1 = G + g/2, v2 = G - g/2, G ~ N(0, 1/2), g ~ N(0, 2) per component),
-W = a2 S2 + a3 S3 (+ a4 S4) of one particle, and the collision the project's rule
+W = a2 S2 + ... + a_(n+1) S_(n+1) of one particle, and the collision the project's rule
 ``roughgas.core.physics.collide_smooth_2d/3d`` evaluated on polynomials.  Every term is a
 product of Gaussian moments and of half-line moments of g_x, whose common factor 1/sqrt(pi)
 cancels in the stationarity conditions
@@ -43,7 +46,8 @@ cancels in the stationarity conditions
 
 (the scaled moments <v^k>/<v^2>^(k/2) are constant in the cooling state), with <v^2> = D,
 <v^4> = D(D+2)(1 + a2), <v^6> = D(D+2)(D+4)(1 + 3 a2 - a3), <v^8> = D(D+2)(D+4)(D+6)(1 + 6 a2 -
-4 a3 + a4) (computed here from the density).
+4 a3 + a4), in general <v^2p> = D(D+2)...(D+2p-2)(1 + sum_k (-1)^k binom(p, k) a_k) (computed
+here from the density).
 Needs sympy (the test extra).
 """
 from __future__ import annotations
@@ -60,8 +64,8 @@ from roughgas.core import physics
 from roughgas.verification.sonine_derivation import _gauss, _halfline
 
 
-#: the highest order: the three-term density, a2, a3 and a4
-MAX_ORDER = 3
+#: the highest order: the four-term density, a2 .. a5
+MAX_ORDER = 4
 
 
 def sonine_polynomial(k: int, al, x):
@@ -85,7 +89,7 @@ def collisional_moments(dim: int, order: int = 2, linear: bool = False):
     that the Lambda_k are exact to first order in the a's only (all the linear theory needs,
     and far fewer terms: the third order in 3D takes seconds instead of about a minute)."""
     if order not in range(1, MAX_ORDER + 1):
-        raise ValueError(f"order must be 1, 2 or 3, not {order}")
+        raise ValueError(f"order must be 1, 2, 3 or 4, not {order}")
     top = order + 1
     names = ["Gx", "Gy", "gx", "gy"] if dim == 2 else ["Gx", "Gy", "Gz", "gx", "gy", "gz"]
     anames = [f"a{k}" for k in range(2, top + 1)]
@@ -162,10 +166,10 @@ def collisional_moments(dim: int, order: int = 2, linear: bool = False):
 def smooth_hcs(dim: int, r: float, order: int = 2, linear: bool = True) -> tuple[float, ...]:
     """The cumulants of the cooling state of smooth particles of normal restitution r in the
     Sonine approximation of this order (see the module docstring): (a2, 0.0) for order 1,
-    (a2, a3) for order 2, (a2, a3, a4) for order 3, from the stationarity of the scaled
+    (a2, a3) for order 2, (a2, ..., a_(order+1)) above, from the stationarity of the scaled
     moments <v^2p> / <v^2>^p, p = 2 .. order + 1."""
     if order not in range(1, MAX_ORDER + 1):
-        raise ValueError(f"order must be 1, 2 or 3, not {order}")
+        raise ValueError(f"order must be 1, 2, 3 or 4, not {order}")
     if dim not in (2, 3):
         raise ValueError(f"dim must be 2 (disks) or 3 (spheres), not {dim}")
     if not (0.0 <= r <= 1.0):
@@ -212,6 +216,7 @@ if __name__ == "__main__":  # a table
             a2l, a3l = smooth_hcs(D, r, order=2)
             a2n, a3n = smooth_hcs(D, r, order=2, linear=False)
             b2, b3, b4 = smooth_hcs(D, r, order=3)
+            c = smooth_hcs(D, r, order=4)
             print(f"D={D} r={r}: first {a1:+.5f} (vNE {van_noije_ernst_a2(D, r):+.5f}); "
                   f"second linear a2 {a2l:+.5f} a3 {a3l:+.5f}; nonlinear a2 {a2n:+.5f} a3 {a3n:+.5f}; "
-                  f"third linear a2 {b2:+.5f} a3 {b3:+.5f} a4 {b4:+.5f}")
+                  f"third linear a2 {b2:+.5f} a3 {b3:+.5f} a4 {b4:+.5f}; fourth a2 {c[0]:+.5f} a5 {c[3]:+.5f}")
