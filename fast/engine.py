@@ -33,12 +33,13 @@ def cell_occupancy(dim: int, volume_fraction: float) -> float:
     """Target particles per cell (the cells are at least 1 diameter wide whatever this asks).
     Measured with roughgas bench (chunk medians, 3 interleaved runs each, README): 3D 0.2 at
     volume fractions 0.0021 to 0.25; 2D 0.5 (0.1/phi)^(1/3), 1.08 at phi = 0.01, 0.5 at 0.1,
-    0.37 at 0.25 (cells of 1.08 diameters there): in 2D a scan covers 9 cells, not 27, so wider
-    cells (fewer crossings) pay in dilute gases."""
+    0.37 at 0.25 (cells of 1.08 diameters there), and at most 2.5 (measured down to phi =
+    0.001, 2.32; not extrapolated further): in 2D a scan covers 9 cells, not 27, so wider cells
+    (fewer crossings) pay in dilute gases."""
     if _OCCUPANCY_OVERRIDE:
         return float(_OCCUPANCY_OVERRIDE)
     if dim == 2:
-        return 0.5 * (0.1 / volume_fraction) ** (1.0 / 3.0)
+        return min(2.5, 0.5 * (0.1 / volume_fraction) ** (1.0 / 3.0))
     return CELL_OCCUPANCY
 
 

@@ -81,7 +81,6 @@ def sonine_polynomial(k: int, al, x):
     return out
 
 
-@functools.lru_cache(maxsize=None)
 def collisional_moments(dim: int, order: int = 2, linear: bool = False):
     """{k: sympy polynomial in cn, a2, ..., a_(order+1)} of sqrt(pi) Lambda_k for psi = v^k,
     k = 2, 4, ..., 2 (order + 1), and {k: <v^k>} of the Sonine density (polynomials in the
@@ -90,6 +89,13 @@ def collisional_moments(dim: int, order: int = 2, linear: bool = False):
     and far fewer terms: the third order in 3D takes seconds instead of about a minute)."""
     if order not in range(1, MAX_ORDER + 1):
         raise ValueError(f"order must be 1, 2, 3 or 4, not {order}")
+    return _collisional_moments(int(dim), int(order), bool(linear))
+
+
+@functools.lru_cache(maxsize=None)
+def _collisional_moments(dim: int, order: int, linear: bool):
+    """:func:`collisional_moments`, cached on the normalised arguments (so that (D) and
+    (D, 2, False) are one entry)."""
     top = order + 1
     names = ["Gx", "Gy", "gx", "gy"] if dim == 2 else ["Gx", "Gy", "Gz", "gx", "gy", "gz"]
     anames = [f"a{k}" for k in range(2, top + 1)]
