@@ -87,7 +87,7 @@ import numpy as np
 
 from ..core.engine import COUNTERS, C, Engine, aligned
 from ..core.initial import initial_positions_velocities
-from ..core.observables import sum_squares, times_power_of_two  # noqa: F401 (tests import it here)
+from ..core.observables import sum_squares, times_power_of_two
 from ..core.scene import SceneError, lattice_sites_per_side
 from ..core.units import RADIUS, number_density
 from . import kernels as K

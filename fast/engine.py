@@ -26,7 +26,7 @@ __all__ = ["FastEngine", "FastState", "CELL_OCCUPANCY", "cell_occupancy"]
 #: ROUGHGAS_CELL_OCCUPANCY, if set, replaces the measured rule of cell_occupancy (experiments)
 _OCCUPANCY_OVERRIDE = os.environ.get("ROUGHGAS_CELL_OCCUPANCY") or None
 #: target particles per cell in 3D, at every density (measured: roughgas bench; see README)
-CELL_OCCUPANCY = float(_OCCUPANCY_OVERRIDE) if _OCCUPANCY_OVERRIDE else 0.2
+CELL_OCCUPANCY = 0.2
 
 
 def cell_occupancy(dim: int, volume_fraction: float) -> float:

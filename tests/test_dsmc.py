@@ -278,7 +278,7 @@ def test_a_state_restored_into_a_fresh_engine_continues_bit_for_bit(dim, beta):
 def test_times_power_of_two_is_ldexp_bit_for_bit():
     """The physical velocities of a sample: a product with 2^e where that is a normal number,
     np.ldexp beyond; the same bits either way, subnormal and overflowing results included."""
-    from roughgas.dsmc.engine import times_power_of_two
+    from roughgas.core.observables import times_power_of_two
     rng = np.random.default_rng(3)
     a = rng.normal(size=(20000, 3)) * np.exp(rng.uniform(-700.0, 700.0, size=(20000, 3)))
     a[0, 0], a[1, 1], a[2, 2] = 5e-324, 2.2250738585072014e-308, 1.7e308

@@ -3,9 +3,13 @@
 polynomials are orthogonal, the moments and the cooling rate are the known ones, the linear
 theory needs only the linear part of the weight, and the elastic gas is Maxwellian.  Against
 DSMC: tests/test_dsmc.py."""
-import sympy as sp
-import pytest
+import math
 
+import numpy as np
+import pytest
+import sympy as sp
+
+from roughgas.core import physics
 from roughgas.verification.sonine_smooth import (collisional_moments, smooth_hcs, sonine_polynomial,
                                                  van_noije_ernst_a2)
 
@@ -152,11 +156,6 @@ def test_collisional_moments_against_monte_carlo_of_the_collision_rule(D):
     4 10^6 pairs.  The standard errors are 0.2-5 % for the Gaussian and a2 coefficients, 15 % to
     more than the value for those of a3 and a4 in the higher moments (their weights are
     polynomials of degree 6 and 8 in c^2)."""
-    import math
-
-    import numpy as np
-    from roughgas.core import physics
-
     r = 0.8
     lam, _ = collisional_moments(D, 3, True)
     cnv = (1 + r) / 2

@@ -180,14 +180,11 @@ def smooth_hcs(dim: int, r: float, order: int = 2, linear: bool = True) -> tuple
         raise ValueError(f"dim must be 2 (disks) or 3 (spheres), not {dim}")
     if not (0.0 <= r <= 1.0):
         raise ValueError(f"the normal restitution r must be in [0, 1], not {r}")
-    lam, mom = collisional_moments(dim, max(order, 2), linear)
+    lam, M = collisional_moments(dim, order, linear)
     cn_ = sp.Symbol("cn")
     unknowns = list(sp.symbols([f"a{k}" for k in range(2, order + 2)]))
-    # order 1 from the order-2 moments with a3 = 0 (the a's beyond the order are zero)
-    dropped = {a: 0 for a in sp.symbols([f"a{k}" for k in range(order + 2, max(order, 2) + 2)])}
     cn = (1 + sp.Rational(repr(float(r)))) / 2     # r as the decimal it is written as (0.9 -> 9/10)
-    L = {k: sp.expand(v.subs(cn_, cn).subs(dropped)) for k, v in lam.items()}
-    M = {k: sp.expand(v.subs(dropped)) for k, v in mom.items()}
+    L = {k: sp.expand(v.subs(cn_, cn)) for k, v in lam.items()}
     eqs = [sp.expand(L[2 * p] * M[2] - p * L[2] * M[2 * p]) for p in range(2, order + 2)]
     lin = []
     for e in eqs:
