@@ -12,11 +12,15 @@ samples within one run are not, so only the spread between runs enters the error
 
 The tests here read that file: they assert that it is the output of the current theory (the
 hcs columns are recomputed) and the accuracy of the Sonine K that the file shows, where the
-approximation holds (r >= 0.8, beta >= -0.5).  The validation test reruns one case.
+approximation holds (r >= 0.8, beta >= -0.5), each up to MARGIN_SE standard errors of DSMC.
+The validation test reruns one case.  ``python tests/test_sonine_dsmc.py --first-seed 9 --out
+FILE`` measures anew with other seeds; ``ROUGHGAS_SONINE_DSMC_CSV=FILE pytest
+tests/test_sonine_dsmc.py`` then checks the theory against that independent measurement.
 """
 from __future__ import annotations
 
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -43,9 +47,15 @@ BREAKDOWN_WINDOW = (200.0, 600.0)
 #: the accuracy of the Sonine K against DSMC, as measured over CASES (the file of 2026-12-16:
 #: the largest |K_sonine/K_dsmc - 1| is 0.56 %, at D = 3, r = 0.8, beta = 0 (0.52 % over r = 0.9,
 #: 0.99, at D = 2, r = 0.99, beta = 0); the Gaussian K of Eqs. 17/22 is off by up to 7.6 %, at D = 2,
-#: r = 0.8, beta = 0).  Not chosen to make anything pass: a
+#: r = 0.8, beta = 0; the second file, seeds 9-16: 0.59 %, the same case).  Not chosen to make
+#: anything pass: a
 #: change of the theory or of the engine that makes it worse fails here.
 K_ACCURACY = 0.006
+#: The accuracies here are claims about the true (molecular-chaos) values, which DSMC measures
+#: with a standard error: a measurement refutes a claim only where it exceeds it by more than
+#: MARGIN_SE standard errors.  Without this margin a re-measurement with other seeds would fail
+#: by noise alone: the largest deviations lie within 0.2-1.2 se of the accuracies above and below.
+MARGIN_SE = 4.0
 
 
 def dsmc_window(dim, r, beta, seed, particles=PARTICLES, c_start=C_START, c_end=C_END):
@@ -104,13 +114,38 @@ def measure(cases=CASES, seeds=SEEDS, log=print, window=(C_START, C_END)):
 
 
 # ------------------------------------------------------------------------------ tests --
-def _table():
-    return pd.read_csv(CSV, keep_default_na=True)
+#: a second, independent measurement: seeds 9-16 (9-12 for BREAKDOWN_CASES), made with
+#: ``python tests/test_sonine_dsmc.py --first-seed 9 --out verification/data/sonine_vs_dsmc_seeds9.csv``
+#: (2026-12-21).  Every test below runs on both files: the accuracies hold for either.
+CSV_SEEDS9 = CSV.with_name("sonine_vs_dsmc_seeds9.csv")
+#: the tests read this file instead when the variable names one (a re-measurement of yours)
+ENV_CSV = "ROUGHGAS_SONINE_DSMC_CSV"
+DATA_FILES = [Path(os.environ[ENV_CSV])] if os.environ.get(ENV_CSV) else [CSV, CSV_SEEDS9]
+on_each_file = pytest.mark.parametrize("csv", DATA_FILES, ids=[f.name for f in DATA_FILES])
 
 
-def test_file_is_the_current_theory():
+def _table(csv=CSV):
+    return pd.read_csv(csv, keep_default_na=True)
+
+
+def test_the_two_measurements_agree():
+    """The two committed measurements (other seeds, the same protocol) agree within 5 standard
+    errors of their difference in every case and quantity, and their differences scatter as
+    their standard errors say (rms of the z-scores below 2; measured: 0.9 to 1.3)."""
+    a, b = _table(CSV), _table(CSV_SEEDS9)
+    assert a[["dim", "r", "beta"]].equals(b[["dim", "r", "beta"]])
+    for k in ("K", "a20", "a02", "a11", "b"):
+        se = np.hypot(a[f"{k}_dsmc_se"], b[f"{k}_dsmc_se"])
+        resolved = se > 0  # b is 0 +- 0 in 2D
+        z = ((b[f"{k}_dsmc"] - a[f"{k}_dsmc"]) / se)[resolved]
+        assert np.all(np.abs(z) <= 5), (k, z.abs().max())
+        assert math.sqrt(float(np.mean(z ** 2))) < 2, k
+
+
+@on_each_file
+def test_file_is_the_current_theory(csv):
     """The theory columns of the file are what hcs gives now (the file is not stale)."""
-    df = _table()
+    df = _table(csv)
     assert [tuple(x) for x in df[["dim", "r", "beta"]].itertuples(index=False)] == \
         CASES + BREAKDOWN_CASES
     for _, row in df.iterrows():
@@ -122,16 +157,19 @@ def test_file_is_the_current_theory():
         assert (str(row["breakdown"]) if isinstance(row["breakdown"], str) else "") == now["breakdown"]
 
 
-def test_sonine_K_accuracy_against_dsmc():
+@on_each_file
+def test_sonine_K_accuracy_against_dsmc(csv):
     """Where the approximation holds (r >= 0.8, beta >= -0.5): |K_sonine/K_dsmc - 1| <=
-    K_ACCURACY for every case, and the Sonine K is closer to DSMC than the Gaussian K wherever
-    the Gaussian one is off by more than 5 standard errors."""
-    df = _table()
+    K_ACCURACY (plus MARGIN_SE relative standard errors of K_dsmc) for every case, and the
+    Sonine K is closer to DSMC than the Gaussian K wherever the Gaussian one is off by more
+    than 5 standard errors."""
+    df = _table(csv)
     held = df[(df["r"] >= 0.8) & (df["beta"] >= -0.5) & df["breakdown"].isna()]
     assert len(held) == len(CASES)
     for _, row in held.iterrows():
         dev = abs(row["K_sonine"] / row["K_dsmc"] - 1)
-        assert dev <= K_ACCURACY, (row["dim"], row["r"], row["beta"], dev)
+        assert dev <= K_ACCURACY + MARGIN_SE * row["K_dsmc_se"] / row["K_dsmc"], \
+            (row["dim"], row["r"], row["beta"], dev)
         gauss = abs(row["K_gauss"] - row["K_dsmc"])
         if gauss > 5 * row["K_dsmc_se"]:
             assert abs(row["K_sonine"] - row["K_dsmc"]) < gauss
@@ -141,30 +179,35 @@ def test_sonine_K_accuracy_against_dsmc():
 #: 2026-12-16; the largest |Sonine - DSMC| and where): a20 4.9e-3 (D = 2, r = 0.8, beta = 0; the
 #: linear theory's a20 is less negative than DSMC's in every case), a02 0.052, a11 8.1e-3 and
 #: b 3.4e-3 (all at D = 3, r = 0.8, beta = 0; over r = 0.9, 0.99 alone: a02 8.2e-3, b 0.95e-3).
+#: The second file (seeds 9-16) has a20 5.4e-3 and a11 8.3e-3 at the same cases, beyond these by
+#: 1.3 and 0.5 of their standard errors: the values are the accuracies, MARGIN_SE the noise.
 #: Where the true cumulant is smaller than this, the Sonine value may have the other sign (it has
 #: at D = 2, r = 0.8, beta = 0 for a20 and D = 3, r = 0.8, beta = 1 for b).
 CUMULANT_ACCURACY = {"a20": 0.005, "a02": 0.053, "a11": 0.0082, "b": 0.0034}
 
 
-def test_cumulant_accuracy_and_signs_against_dsmc():
-    """Every cumulant is within CUMULANT_ACCURACY of DSMC's; and where the Sonine value exceeds
-    that accuracy (it is then resolved by the theory) and DSMC resolves it (|value| > 5 standard
-    errors), the two have one sign."""
-    df = _table()
+@on_each_file
+def test_cumulant_accuracy_and_signs_against_dsmc(csv):
+    """Every cumulant is within CUMULANT_ACCURACY (plus MARGIN_SE standard errors) of DSMC's;
+    and where the Sonine value exceeds that accuracy (it is then resolved by the theory) and
+    DSMC resolves it (|value| > 5 standard errors), the two have one sign."""
+    df = _table(csv)
     for _, row in df[df["breakdown"].isna()].iterrows():
         for k in ("a20", "a02", "a11", "b"):
             m, se, th = row[f"{k}_dsmc"], row[f"{k}_dsmc_se"], row[f"{k}_sonine"]
-            assert abs(th - m) <= CUMULANT_ACCURACY[k], (row["dim"], row["r"], row["beta"], k, th, m)
+            assert abs(th - m) <= CUMULANT_ACCURACY[k] + MARGIN_SE * se, \
+                (row["dim"], row["r"], row["beta"], k, th, m)
             if abs(m) > 5 * se and se > 0 and abs(th) > CUMULANT_ACCURACY[k]:
                 assert np.sign(m) == np.sign(th), (row["dim"], row["r"], row["beta"], k)
 
 
-def test_breakdown_is_real():
+@on_each_file
+def test_breakdown_is_real(csv):
     """Where hcs raises SonineBreakdown because a cumulant exceeds CUMULANT_BOUND (r = 0.8,
     beta = -0.5 in 2D and 3D, although inside r >= 0.8, beta >= -0.5), DSMC's a02 is indeed
     beyond that bound (0.94 in 2D, 1.10 in 3D): the spins are far from Gaussian there, not
     only the approximation's prediction."""
-    df = _table()
+    df = _table(csv)
     rows = df[df["breakdown"].notna()]
     assert len(rows) == len(BREAKDOWN_CASES)
     for _, row in rows.iterrows():
@@ -212,9 +255,21 @@ def test_time_dependent_sonine_against_dsmc(dim):
 
 
 if __name__ == "__main__":
-    df = pd.concat([measure(), measure(BREAKDOWN_CASES, BREAKDOWN_SEEDS, window=BREAKDOWN_WINDOW)],
-                   ignore_index=True)
-    CSV.parent.mkdir(parents=True, exist_ok=True)
-    df.to_csv(CSV, index=False, float_format="%.10g")
-    print(f"wrote {CSV}")
+    import argparse
+
+    ap = argparse.ArgumentParser(description="rerun the measurement behind " + str(CSV))
+    ap.add_argument("--out", type=Path, default=CSV, help="where to write (default: the file "
+                    "the tests read)")
+    ap.add_argument("--first-seed", type=int, default=SEEDS[0],
+                    help="seeds first-seed, first-seed + 1, ... (as many as SEEDS, "
+                         "BREAKDOWN_SEEDS): other seeds give an independent measurement, which "
+                         f"the tests check when {ENV_CSV} names it")
+    a = ap.parse_args()
+    shift = a.first_seed - SEEDS[0]
+    df = pd.concat([measure(seeds=tuple(s + shift for s in SEEDS)),
+                    measure(BREAKDOWN_CASES, tuple(s + shift for s in BREAKDOWN_SEEDS),
+                            window=BREAKDOWN_WINDOW)], ignore_index=True)
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    df.to_csv(a.out, index=False, float_format="%.10g")
+    print(f"wrote {a.out}")
     sys.exit(0)
