@@ -15,7 +15,8 @@ from roughgas.fast.kernels import (COLLISION_FUNCTIONS, INF, KIND_COLLISION, KIN
                                    C_HORIZON, C_RESCAN, C_CLAMP, C_TC, C_SLIDING, LAW_COUNTS,
                                    LAW_NCOEF, _JIT, advance, R, XO, VO, CO, IR,
                                    contact_time_2d, contact_time_3d, image_count, image_shift,
-                                   tree_build, tree_update)
+                                   ARITY, LOG_ARITY, TREE_ROOT, tree_build, tree_leaf_base,
+                                   tree_update)
 from roughgas.core.jit import prefetch
 
 THREE_D = False  # @flag dimension == 3
@@ -31,7 +32,8 @@ FRICTION_ARGS = LAW_NCOEF[LAW] == 5
 COUNTED = LAW_COUNTS[LAW]
 #: from this N on, a scan prefetches the first particle of each cell (measured: README)
 PREFETCH_N = 32768
-PATH_LEVELS = 12
+#: below this tree position the nodes stay cached: an event's prefetch of a path stops there
+PATH_TOP = 64
 
 
 
@@ -313,17 +315,16 @@ def move_cell(i, code, img, cell, head, nxt, prv, nside):
 
 @njit(inline="always", **_JIT)
 def prefetch_path(i, tt, tw, N):
-    """Large N: the nodes that the update of particle i's leaf will read (each level's pair of
-    children, on the lowest PATH_LEVELS levels: the upper ones stay cached), prefetched before
+    """Large N: the nodes that the update of particle i's leaf will read (each level's group of
+    ARITY children, down to position PATH_TOP: the upper ones stay cached), prefetched before
     the work that precedes the update, so that their loads overlap it."""
     if N >= PREFETCH_N:
-        k = N + i
-        for _ in range(PATH_LEVELS):
-            if k < 2:
-                break
-            prefetch(tt, k - (k & 1))
-            prefetch(tw, k - (k & 1))
-            k >>= 1
+        k = tree_leaf_base(N) + i
+        while k >= PATH_TOP:
+            g = k & ~(ARITY - 1)
+            prefetch(tt, g)
+            prefetch(tw, g)
+            k = (k >> LOG_ARITY) + (ARITY - 2)
 
 
 @njit(**_JIT)
@@ -334,12 +335,12 @@ def run_events(t_limit, max_coll, now, rec, spin, partner, last, img, cell, head
     now[0]: time of the last event; t_last_coll[0]: of the last collision."""
     N = partner.shape[0]
     while True:
-        t = tt[1]
+        t = tt[TREE_ROOT]
         if t == INF:
             return NO_EVENTS
         if not (t < t_limit):
             return REACHED_TIME
-        a = tw[1]
+        a = tw[TREE_ROOT]
         if not (tpair[a] <= tcross[a]):
             # a cell crossing
             cnt[C_CROSS] += 1

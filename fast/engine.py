@@ -72,8 +72,8 @@ class FastState:
     #                      partner (-1 for none), the previous particle in the cell
     head: np.ndarray     # (cells,) linked cells: first particle of each cell
     events: np.ndarray   # (N,) EVENT_DTYPE records
-    tt: np.ndarray       # (2 N,) tournament tree: times,
-    tw: np.ndarray       # (2 N,) particles
+    tt: np.ndarray       # (S,) the 4-ary tournament tree (kernels.tree_sizes): times,
+    tw: np.ndarray       # (S,) particles
     counters: np.ndarray  # (len(COUNTERS),) int64
     ncoll: np.ndarray    # (1,) pair collisions since the quench
     now: np.ndarray      # (1,) time of the last event
@@ -157,8 +157,8 @@ class FastEngine(Engine):
             rec=rec, spin=np.zeros((ns, N) if self.effects.rotation else (ns, 0)),
             last=np.full(N if self.effects.contact_time_model else 0, -math.inf),
             ints=ints, head=np.full(self.nside ** D, -1, i32), events=events,
-            tt=np.full(2 * N, math.inf),
-            tw=np.zeros(2 * N, i32), counters=np.zeros(K.N_COUNTERS, i64),
+            tt=aligned(K.tree_sizes(N)[2], np.float64, math.inf),
+            tw=aligned(K.tree_sizes(N)[2], i32, 0), counters=np.zeros(K.N_COUNTERS, i64),
             ncoll=np.zeros(1, i64), now=np.zeros(1), t_last=np.full(1, -math.inf))
 
     def _queue(self):
@@ -233,9 +233,10 @@ class FastEngine(Engine):
 
     def _restored(self):
         s = self.state
-        # a restored state (a checkpoint, a copy) need not be aligned: the records back on
-        # 64-byte boundaries (the values are copied as they are)
-        for name in ("rec", "ints", "events"):
+        # a restored state (a checkpoint, a copy) need not be aligned: the records and the tree
+        # (its groups of 4 children in one cache line) back on 64-byte boundaries (the values
+        # are copied as they are)
+        for name in ("rec", "ints", "events", "tt", "tw"):
             a = getattr(s, name)
             if a.ctypes.data % 64:
                 b = aligned(a.size, a.dtype, 0)

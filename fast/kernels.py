@@ -16,9 +16,9 @@ floating-point operations in the same order.  What is new here is only the sched
   counters: a pair event carries its partner's counter at prediction, and one whose partner has
   collided since triggers a re-prediction of the particle when it comes up (nothing is ever
   searched for and deleted);
-* an array-backed tournament tree over the particles, ordered by (time, lower index, higher
-  index), the reference's tie-break.  It replaced a binary heap of lazily invalidated entries
-  (measured: README, "Performance").
+* an array-backed 4-ary tournament tree over the particles, ordered by (time, lower index,
+  higher index), the reference's tie-break.  It replaced a binary tournament tree, which had
+  replaced a binary heap of lazily invalidated entries (measured: README, "Performance").
 
 Compilation options and the disk cache: :mod:`roughgas.core.jit` (no fastmath, no NRT).
 
@@ -122,13 +122,42 @@ def sum_squares_soa(a):
 # ------------------------------------------------------------------------ event tree --
 # One entry per particle: its earliest pair event (tpair, partner ppair, the partner's collision
 # counter cpair at prediction, kind kpair) and its next cell crossing (tcross, code ccross).  A
-# tournament tree over the particles' earliest events finds the next event: leaves at N + i,
-# node k the better of 2k and 2k + 1 (this layout works for any N), the root at 1; a node holds
-# the time tt and the particle tw.  Order: time, then the key ((lo * (N + 1) + hi) << 2 | kind)
-# of the event, which breaks ties of time as the reference does (lower, then higher particle
-# index; a pair event before a crossing).  Keys are derived from the particle's arrays only when
-# times tie.  An update walks one leaf-to-root path and stops where nothing changes.
-# Measured against the binary heap of lazily invalidated entries it replaces: see README.
+# 4-ary tournament tree over the particles' earliest events finds the next event; a node holds
+# the time tt and the particle tw of the best of its ARITY children.  Order: time, then the key
+# ((lo * (N + 1) + hi) << 2 | kind) of the event, which breaks ties of time as the reference
+# does (lower, then higher particle index; a pair event before a crossing), then the particle.
+# Keys are derived from the particle's arrays only when times tie.
+#
+# Layout: a complete ARITY-ary heap of M leaves, M = N padded with at most ARITY - 2 leaves of
+# time +inf so that every internal node has ARITY children ((M - 1) divisible by ARITY - 1),
+# I = (M - 1) / (ARITY - 1) internal nodes.  Heap node k (root 0, children ARITY k + 1 ..
+# ARITY k + ARITY) lies at array position k + ARITY - 1, so that the root is at TREE_ROOT =
+# ARITY - 1, the children of position p are the ARITY positions from ARITY (p - ARITY + 2), a
+# group aligned on a multiple of ARITY (the 4 times of a group are 32 bytes of one cache line),
+# the parent of position q is (q >> LOG_ARITY) + ARITY - 2, its siblings q ^ 1 .. q ^ (ARITY - 1),
+# and particle i's leaf is at position tree_leaf_base(N) + i.  For ARITY = 2 this would be the
+# binary layout (root 1, leaves N + i) that it replaced: 4-ary walks have half as many
+# dependent levels (measured 1.07-1.20 times the collision rate: README, "Performance").
+# An update walks one leaf-to-root path and stops where nothing changes.
+ARITY = 4
+LOG_ARITY = 2
+TREE_ROOT = ARITY - 1
+
+
+def tree_sizes(N: int) -> tuple[int, int, int]:
+    """(M leaves, I internal nodes, S array size) of the tree over N >= 1 particles; tt and tw
+    have S entries (about 4/3 N + 4: 16 bytes per particle)."""
+    M = N + ((ARITY - 1) - (N - 1) % (ARITY - 1)) % (ARITY - 1)
+    I = (M - 1) // (ARITY - 1)
+    return M, I, ARITY * (I + 1)
+
+
+@jit
+def tree_leaf_base(N):
+    """The position of particle 0's leaf (tree_sizes: S - M)."""
+    M = N + ((ARITY - 1) - (N - 1) % (ARITY - 1)) % (ARITY - 1)
+    I = (M - 1) // (ARITY - 1)
+    return ARITY * (I + 1) - M
 
 
 @jit
@@ -147,51 +176,88 @@ def event_key(w, tpair, ppair, kpair, tcross, N):
     return pack_key(N + w, 0, KIND_CROSSING, N)
 
 
+@jit(inline="always")
+def _comes_before(tb, wb, ta, wa, tpair, ppair, kpair, tcross, N):
+    """Whether the event (tb, particle wb) comes before (ta, wa): time, then key, then particle
+    (equal keys: both particles of one pair hold its collision; the lower one carries it out,
+    as in the reference)."""
+    if ta == tb and ta != INF:  # rare: a tie of time
+        ka = event_key(wa, tpair, ppair, kpair, tcross, N)
+        kb = event_key(wb, tpair, ppair, kpair, tcross, N)
+        return kb < ka or (kb == ka and wb < wa)
+    return tb < ta
+
+
 @jit
-def _winner(c, tt, tw, tpair, ppair, kpair, tcross, N):
-    """The child, c or c + 1, that holds the earlier event (time, then key).  Written as a
-    selection: which child wins is a coin flip, and a branch on it mispredicts half the time."""
-    tl = tt[c]
-    tr = tt[c + 1]
-    if tl == tr and tl != INF:  # rare: a tie of time
-        kl = event_key(tw[c], tpair, ppair, kpair, tcross, N)
-        kr = event_key(tw[c + 1], tpair, ppair, kpair, tcross, N)
-        # equal keys: both particles of one pair hold its collision; the lower one carries it
-        # out, as in the reference
-        if kr < kl or (kr == kl and tw[c + 1] < tw[c]):
-            return c + 1
-        return c
-    return c + (1 if tr < tl else 0)
+def _level_in_full(q, tt, tw, tpair, ppair, kpair, tcross, N):
+    """One level of an update in the full order (a tie of finite times at this level): the best
+    of position q and its siblings."""
+    t = tt[q]
+    w = tw[q]
+    for j in range(1, ARITY):
+        if _comes_before(tt[q ^ j], tw[q ^ j], t, w, tpair, ppair, kpair, tcross, N):
+            t = tt[q ^ j]
+            w = tw[q ^ j]
+    return t, w
 
 
 @jit
 def tree_update(i, tt, tw, tpair, ppair, kpair, tcross):
     """Particle i's events changed: its leaf, then the path to the root."""
     N = tpair.shape[0]
-    k = N + i
-    tt[k] = tpair[i] if tpair[i] <= tcross[i] else tcross[i]
-    k >>= 1
-    while k >= 1:
-        c = _winner(2 * k, tt, tw, tpair, ppair, kpair, tcross, N)
-        t = tt[c]
-        w = tw[c]
-        if tw[k] == w and tt[k] == t and w != i:
+    q = tree_leaf_base(N) + i
+    t = tpair[i] if tpair[i] <= tcross[i] else tcross[i]
+    tt[q] = t
+    while q > TREE_ROOT:
+        # the best of the siblings by time alone, as selections (which one wins is a coin flip,
+        # a branch on it mispredicts), independent of the carried (t, w), so that these loads
+        # and compares overlap the level below; and whether any comparison was a tie of finite
+        # times.  The winner is carried as a position (q itself, whose tw holds w, or a
+        # sibling) and its particle loaded once.
+        c = q ^ 1
+        ts = tt[c]
+        tie = False
+        for j in range(2, ARITY):
+            tj = tt[q ^ j]
+            tie = tie | ((tj == ts) & (tj != INF))
+            b = tj < ts
+            ts = tj if b else ts
+            c = (q ^ j) if b else c
+        tie = tie | ((t == ts) & (t != INF))
+        b = ts < t
+        t = ts if b else t
+        c = c if b else q
+        if tie:  # rare: the full order (key, then particle) decides
+            t, w = _level_in_full(q, tt, tw, tpair, ppair, kpair, tcross, N)
+        else:
+            w = tw[c]
+        p = (q >> LOG_ARITY) + (ARITY - 2)
+        if tw[p] == w and tt[p] == t and w != i:
             break  # this subtree's winner is unchanged, so is everything above it
-        tt[k] = t
-        tw[k] = w
-        k >>= 1
+        tt[p] = t
+        tw[p] = w
+        q = p
 
 
 @jit
 def tree_build(tt, tw, tpair, ppair, kpair, tcross):
     N = tpair.shape[0]
+    base = tree_leaf_base(N)
+    tt[:] = INF
+    tw[:] = 0
     for i in range(N):
-        tw[N + i] = i
-        tt[N + i] = tpair[i] if tpair[i] <= tcross[i] else tcross[i]
-    for k in range(N - 1, 0, -1):
-        c = _winner(2 * k, tt, tw, tpair, ppair, kpair, tcross, N)
-        tt[k] = tt[c]
-        tw[k] = tw[c]
+        tw[base + i] = i
+        tt[base + i] = tpair[i] if tpair[i] <= tcross[i] else tcross[i]
+    for p in range(base - 1, TREE_ROOT - 1, -1):
+        c = ARITY * (p - ARITY + 2)
+        t = tt[c]
+        w = tw[c]
+        for j in range(1, ARITY):
+            if _comes_before(tt[c + j], tw[c + j], t, w, tpair, ppair, kpair, tcross, N):
+                t = tt[c + j]
+                w = tw[c + j]
+        tt[p] = t
+        tw[p] = w
 
 
 # ----------------------------------------------------------------------------- kernels --
