@@ -32,7 +32,8 @@ FRICTION_ARGS = LAW_NCOEF[LAW] == 5
 COUNTED = LAW_COUNTS[LAW]
 #: from this N on, a scan prefetches the first particle of each cell (measured: README)
 PREFETCH_N = 32768
-#: below this tree position the nodes stay cached: an event's prefetch of a path stops there
+#: an event's prefetch of a tree path stops below this position (the nodes above, the root's
+#: first levels, stay cached; the value as measured)
 PATH_TOP = 64
 
 

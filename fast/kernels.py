@@ -136,8 +136,9 @@ def sum_squares_soa(a):
 # group aligned on a multiple of ARITY (the 4 times of a group are 32 bytes of one cache line),
 # the parent of position q is (q >> LOG_ARITY) + ARITY - 2, its siblings q ^ 1 .. q ^ (ARITY - 1),
 # and particle i's leaf is at position tree_leaf_base(N) + i.  For ARITY = 2 this would be the
-# binary layout (root 1, leaves N + i) that it replaced: 4-ary walks have half as many
-# dependent levels (measured 1.07-1.20 times the collision rate: README, "Performance").
+# binary layout (root 1, leaves N + i) that it replaced.  The update below made the gain (1.07
+# to 1.18 times the collision rate), in the binary layout as much as in this one (measured:
+# README, "Performance"); 4-ary is kept for its 16 bytes per particle instead of 24.
 # An update walks one leaf-to-root path and stops where nothing changes.
 ARITY = 4
 LOG_ARITY = 2

@@ -39,7 +39,8 @@ def test_layout(N):
     child group starts on a multiple of 4 (one cache line of times); parent and children agree."""
     M, I, S = K.tree_sizes(N)
     assert (M - 1) % (K.ARITY - 1) == 0 and 0 <= M - N <= K.ARITY - 2
-    assert S == K.ARITY * (I + 1) and S - M == K.tree_leaf_base(N)
+    assert M == (K.ARITY - 1) * I + 1
+    assert S == K.ARITY * (I + 1) and S - M == K.tree_leaf_base(N) == K.TREE_ROOT + I
     assert S <= 4 * N / 3 + 8
     for p in range(K.TREE_ROOT, K.TREE_ROOT + I):
         c = K.ARITY * (p - K.ARITY + 2)

@@ -57,11 +57,12 @@ def test_a_misaligned_restored_state_continues_the_same_events(dim):
     a.start()
     a.advance(math.inf, 700)
     st = copy.deepcopy(a.state)
-    for name in ("rec", "ints", "events"):
+    for name in ("rec", "ints", "events", "tt", "tw"):
         setattr(st, name, misaligned_copy(getattr(st, name)))
     b = FastEngine(sc, log_capacity=2000)
     b.restore(st)
-    assert b.state.rec.ctypes.data % 64 == 0 and b.state.ints.ctypes.data % 64 == 0
+    for name in ("rec", "ints", "events", "tt", "tw"):
+        assert getattr(b.state, name).ctypes.data % 64 == 0, name
     for e in (a, b):
         e.advance(math.inf, 2000)
     assert a.event_log()[700:] == b.event_log()[-1300:]

@@ -47,14 +47,18 @@ BREAKDOWN_WINDOW = (200.0, 600.0)
 #: the accuracy of the Sonine K against DSMC, as measured over CASES (the file of 2026-12-16:
 #: the largest |K_sonine/K_dsmc - 1| is 0.56 %, at D = 3, r = 0.8, beta = 0 (0.52 % over r = 0.9,
 #: 0.99, at D = 2, r = 0.99, beta = 0); the Gaussian K of Eqs. 17/22 is off by up to 7.6 %, at D = 2,
-#: r = 0.8, beta = 0; the second file, seeds 9-16: 0.59 %, the same case).  Not chosen to make
-#: anything pass: a
-#: change of the theory or of the engine that makes it worse fails here.
+#: r = 0.8, beta = 0; the second file, seeds 9-16: 0.59 %, at D = 2, r = 0.9, beta = 0, where
+#: the first has 0.45 %).  Not chosen to make anything pass: a change of the theory or of the
+#: engine that makes it worse by more than the margin below fails here.
 K_ACCURACY = 0.006
 #: The accuracies here are claims about the true (molecular-chaos) values, which DSMC measures
 #: with a standard error: a measurement refutes a claim only where it exceeds it by more than
-#: MARGIN_SE standard errors.  Without this margin a re-measurement with other seeds would fail
-#: by noise alone: the largest deviations lie within 0.2-1.2 se of the accuracies above and below.
+#: MARGIN_SE standard errors (one-sided, for a t-distribution of 7 degrees of freedom, about
+#: 0.3 % per check where the true deviation equals the accuracy).  Without it a re-measurement
+#: with other seeds would fail by noise alone: the largest deviations of the first file lie
+#: 0.17-0.86 se below the accuracies, those of the second 0.12-0.36 se below (K, a02, b) and
+#: 1.34 and 0.47 se above (a20, a11).  The resolution this leaves: 4 se are 0.09-0.40 % of K
+#: and up to 0.43 of a cumulant's accuracy (b); a worsening smaller than that passes.
 MARGIN_SE = 4.0
 
 
@@ -128,11 +132,14 @@ def _table(csv=CSV):
     return pd.read_csv(csv, keep_default_na=True)
 
 
-def test_the_two_measurements_agree():
-    """The two committed measurements (other seeds, the same protocol) agree within 5 standard
-    errors of their difference in every case and quantity, and their differences scatter as
-    their standard errors say (rms of the z-scores below 2; measured: 0.9 to 1.3)."""
-    a, b = _table(CSV), _table(CSV_SEEDS9)
+@pytest.mark.parametrize("other", [CSV_SEEDS9] + DATA_FILES[:1] * (len(DATA_FILES) == 1),
+                         ids=lambda f: f.name)
+def test_the_measurements_agree(other):
+    """The committed measurements (other seeds, the same protocol; and a file named by
+    ROUGHGAS_SONINE_DSMC_CSV) agree with the first within 5 standard errors of their difference
+    in every case and quantity, and their differences scatter as their standard errors say (rms
+    of the z-scores below 2; measured for the committed two: 0.9 to 1.3)."""
+    a, b = _table(CSV), _table(other)
     assert a[["dim", "r", "beta"]].equals(b[["dim", "r", "beta"]])
     for k in ("K", "a20", "a02", "a11", "b"):
         se = np.hypot(a[f"{k}_dsmc_se"], b[f"{k}_dsmc_se"])

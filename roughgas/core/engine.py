@@ -42,7 +42,7 @@ __all__ = ["Engine", "aligned", "EngineError", "Status", "Snapshot", "COUNTERS",
            "StateMismatch", "state_arrays", "state_to_arrays", "state_from_arrays"]
 
 #: the version of the layout of :attr:`Engine.state`; a checkpoint of another is refused
-STATE_SCHEMA = 4  # 3: the counter sliding_collisions; 4: the fast engine's packed records (rec, ints, events)
+STATE_SCHEMA = 5  # 3: the counter sliding_collisions; 4: the fast engine's packed records (rec, ints, events); 5: its 4-ary event tree
 
 
 class Status(enum.IntEnum):
