@@ -153,12 +153,13 @@ class FastEngine(Engine):
         events["ccross"] = -1
         rec = aligned(N * K.R, np.float64, 0.0)
         rec[K.NX::K.R] = -1.0
+        S = K.tree_sizes(N)[2]
         return FastState(
             rec=rec, spin=np.zeros((ns, N) if self.effects.rotation else (ns, 0)),
             last=np.full(N if self.effects.contact_time_model else 0, -math.inf),
             ints=ints, head=np.full(self.nside ** D, -1, i32), events=events,
-            tt=aligned(K.tree_sizes(N)[2], np.float64, math.inf),
-            tw=aligned(K.tree_sizes(N)[2], i32, 0), counters=np.zeros(K.N_COUNTERS, i64),
+            tt=aligned(S, np.float64, math.inf), tw=aligned(S, i32, 0),
+            counters=np.zeros(K.N_COUNTERS, i64),
             ncoll=np.zeros(1, i64), now=np.zeros(1), t_last=np.full(1, -math.inf))
 
     def _queue(self):

@@ -141,11 +141,12 @@ def sum_squares_soa(a):
 # README, "Performance"); 4-ary is kept for its 16 bytes per particle instead of 24.
 # An update walks one leaf-to-root path and stops where nothing changes.
 ARITY = 4
-LOG_ARITY = 2
+LOG_ARITY = ARITY.bit_length() - 1
 TREE_ROOT = ARITY - 1
 
 
-def tree_sizes(N: int) -> tuple[int, int, int]:
+@jit
+def tree_sizes(N):
     """(M leaves, I internal nodes, S array size) of the tree over N >= 1 particles; tt and tw
     have S entries (about 4/3 N + 4: 16 bytes per particle)."""
     M = N + ((ARITY - 1) - (N - 1) % (ARITY - 1)) % (ARITY - 1)
@@ -155,10 +156,9 @@ def tree_sizes(N: int) -> tuple[int, int, int]:
 
 @jit
 def tree_leaf_base(N):
-    """The position of particle 0's leaf (tree_sizes: S - M)."""
-    M = N + ((ARITY - 1) - (N - 1) % (ARITY - 1)) % (ARITY - 1)
-    I = (M - 1) // (ARITY - 1)
-    return ARITY * (I + 1) - M
+    """The position of particle 0's leaf (S - M)."""
+    M, _, S = tree_sizes(N)
+    return S - M
 
 
 @jit
@@ -191,8 +191,8 @@ def _comes_before(tb, wb, ta, wa, tpair, ppair, kpair, tcross, N):
 
 @jit
 def _level_in_full(q, tt, tw, tpair, ppair, kpair, tcross, N):
-    """One level of an update in the full order (a tie of finite times at this level): the best
-    of position q and its siblings."""
+    """The best of position q and its siblings in the full order: one level of an update where
+    times tie, and of a build (q the group's first position)."""
     t = tt[q]
     w = tw[q]
     for j in range(1, ARITY):
@@ -250,15 +250,8 @@ def tree_build(tt, tw, tpair, ppair, kpair, tcross):
         tw[base + i] = i
         tt[base + i] = tpair[i] if tpair[i] <= tcross[i] else tcross[i]
     for p in range(base - 1, TREE_ROOT - 1, -1):
-        c = ARITY * (p - ARITY + 2)
-        t = tt[c]
-        w = tw[c]
-        for j in range(1, ARITY):
-            if _comes_before(tt[c + j], tw[c + j], t, w, tpair, ppair, kpair, tcross, N):
-                t = tt[c + j]
-                w = tw[c + j]
-        tt[p] = t
-        tw[p] = w
+        tt[p], tw[p] = _level_in_full(ARITY * (p - ARITY + 2), tt, tw, tpair, ppair, kpair,
+                                      tcross, N)
 
 
 # ----------------------------------------------------------------------------- kernels --

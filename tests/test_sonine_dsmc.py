@@ -124,7 +124,8 @@ def measure(cases=CASES, seeds=SEEDS, log=print, window=(C_START, C_END)):
 CSV_SEEDS9 = CSV.with_name("sonine_vs_dsmc_seeds9.csv")
 #: the tests read this file instead when the variable names one (a re-measurement of yours)
 ENV_CSV = "ROUGHGAS_SONINE_DSMC_CSV"
-DATA_FILES = [Path(os.environ[ENV_CSV])] if os.environ.get(ENV_CSV) else [CSV, CSV_SEEDS9]
+USER_CSV = [Path(os.environ[ENV_CSV])] if os.environ.get(ENV_CSV) else []
+DATA_FILES = USER_CSV or [CSV, CSV_SEEDS9]
 on_each_file = pytest.mark.parametrize("csv", DATA_FILES, ids=[f.name for f in DATA_FILES])
 
 
@@ -132,8 +133,7 @@ def _table(csv=CSV):
     return pd.read_csv(csv, keep_default_na=True)
 
 
-@pytest.mark.parametrize("other", [CSV_SEEDS9] + DATA_FILES[:1] * (len(DATA_FILES) == 1),
-                         ids=lambda f: f.name)
+@pytest.mark.parametrize("other", [CSV_SEEDS9] + USER_CSV, ids=lambda f: f.name)
 def test_the_measurements_agree(other):
     """The committed measurements (other seeds, the same protocol; and a file named by
     ROUGHGAS_SONINE_DSMC_CSV) agree with the first within 5 standard errors of their difference
