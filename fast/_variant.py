@@ -30,7 +30,8 @@ collide_2d, collide_3d, collide_smooth_2d, collide_smooth_3d = COLLISION_FUNCTIO
 #: sliding flag last (Coulomb friction); False compiles none of it (numba prunes the branches)
 FRICTION_ARGS = LAW_NCOEF[LAW] == 5
 COUNTED = LAW_COUNTS[LAW]
-#: from this N on, a scan prefetches the first particle of each cell (measured: README)
+#: from this N on (the state no longer fits the caches), a scan prefetches the first particle
+#: of each cell, an event its tree path and the runner-up's records (measured: README)
 PREFETCH_N = 32768
 #: an event's prefetch of a tree path stops below this position (the nodes above, the root's
 #: first levels, stay cached; the value as measured)
@@ -328,6 +329,31 @@ def prefetch_path(i, tt, tw, N):
             k = (k >> LOG_ARITY) + (ARITY - 2)
 
 
+@njit(inline="always", **_JIT)
+def prefetch_runner_up(a, tt, tw, tpair, rec, img, N):
+    """Large N: the records of the particle most likely to hold the next event, prefetched, so
+    that their loads (from memory, at this N) overlap the work of this event.  After the event
+    of particle a only a's events (and its partner's) change, so the next event is a's, its
+    partner's or the runner-up's: the best of the siblings along a's leaf path, found by time
+    alone (a hint: ties need not be ordered).  Its event record, its x, v and clock, its image
+    counters and cell, and its tree path (measured: README, "Performance")."""
+    q = tree_leaf_base(N) + a
+    best = INF
+    pos = TREE_ROOT
+    while q > TREE_ROOT:
+        for j in range(1, ARITY):
+            tj = tt[q ^ j]
+            b = tj < best
+            best = tj if b else best
+            pos = (q ^ j) if b else pos
+        q = (q >> LOG_ARITY) + (ARITY - 2)
+    r = tw[pos]
+    prefetch(tpair, r)
+    prefetch(rec, r * R)
+    prefetch(img, r * IR)
+    prefetch_path(r, tt, tw, N)
+
+
 @njit(**_JIT)
 def run_events(t_limit, max_coll, now, rec, spin, partner, last, img, cell, head,
                nxt, prv, nside, w, L, coef, tc, ev, tpair, ppair, cpair, kpair, tcross, ccross,
@@ -342,6 +368,8 @@ def run_events(t_limit, max_coll, now, rec, spin, partner, last, img, cell, head
         if not (t < t_limit):
             return REACHED_TIME
         a = tw[TREE_ROOT]
+        if N >= PREFETCH_N:
+            prefetch_runner_up(a, tt, tw, tpair, rec, img, N)
         if not (tpair[a] <= tcross[a]):
             # a cell crossing
             cnt[C_CROSS] += 1
