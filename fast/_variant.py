@@ -31,7 +31,8 @@ collide_2d, collide_3d, collide_smooth_2d, collide_smooth_3d = COLLISION_FUNCTIO
 FRICTION_ARGS = LAW_NCOEF[LAW] == 5
 COUNTED = LAW_COUNTS[LAW]
 #: from this N on (the state no longer fits the caches), a scan prefetches the first particle
-#: of each cell, an event its tree path and the runner-up's records (measured: README)
+#: of each cell, an event its tree path, the runner-up's records and its partner's (measured:
+#: README)
 PREFETCH_N = 32768
 #: an event's prefetch of a tree path stops below this position (the nodes above, the root's
 #: first levels, stay cached; the value as measured)
@@ -336,7 +337,7 @@ def prefetch_runner_up(a, tt, tw, tpair, rec, img, N):
     of particle a only a's events (and its partner's) change, so the next event is a's, its
     partner's or the runner-up's: the best of the siblings along a's leaf path, found by time
     alone (a hint: ties need not be ordered).  Its event record, its x, v and clock, its image
-    counters and cell, and its tree path (measured: README, "Performance")."""
+    counters and cell, and its tree path; returns it (measured: README, "Performance")."""
     q = tree_leaf_base(N) + a
     best = INF
     pos = TREE_ROOT
@@ -352,6 +353,21 @@ def prefetch_runner_up(a, tt, tw, tpair, rec, img, N):
     prefetch(rec, r * R)
     prefetch(img, r * IR)
     prefetch_path(r, tt, tw, N)
+    return r
+
+
+@njit(inline="always", **_JIT)
+def prefetch_partner(r, tpair, tcross, ppair, rec, img):
+    """Large N, at the end of an event (when the runner-up r's records, prefetched at its start,
+    have arrived): if r's next event is a pair event, its partner's event record (whose
+    collision counter decides whether the event still holds), its x, v and clock and its image
+    counters, which the collision reads (measured: README, "Performance")."""
+    if tpair[r] <= tcross[r]:
+        p = ppair[r]
+        if p >= 0:
+            prefetch(tpair, p)
+            prefetch(rec, p * R)
+            prefetch(img, p * IR)
 
 
 @njit(**_JIT)
@@ -368,8 +384,9 @@ def run_events(t_limit, max_coll, now, rec, spin, partner, last, img, cell, head
         if not (t < t_limit):
             return REACHED_TIME
         a = tw[TREE_ROOT]
+        r = a
         if N >= PREFETCH_N:
-            prefetch_runner_up(a, tt, tw, tpair, rec, img, N)
+            r = prefetch_runner_up(a, tt, tw, tpair, rec, img, N)
         if not (tpair[a] <= tcross[a]):
             # a cell crossing
             cnt[C_CROSS] += 1
@@ -378,6 +395,8 @@ def run_events(t_limit, max_coll, now, rec, spin, partner, last, img, cell, head
             sd, ss = move_cell(a, ccross[a], img, cell, head, nxt, prv, nside)
             predict(a, t, sd, ss, False, True, rec, partner, img, cell, head, nxt,
                     nside, w, L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
+            if N >= PREFETCH_N:
+                prefetch_partner(r, tpair, tcross, ppair, rec, img)
             tree_update(a, tt, tw, tpair, ppair, kpair, tcross)
             continue
         b = ppair[a]
@@ -392,6 +411,8 @@ def run_events(t_limit, max_coll, now, rec, spin, partner, last, img, cell, head
             predict(a, now[0] if now[0] > t else t, -1, 0, True, False, rec, partner,
                     img, cell, head, nxt, nside, w, L, N, ev, tpair, ppair, cpair, kpair,
                     tcross, ccross)
+            if N >= PREFETCH_N:
+                prefetch_partner(r, tpair, tcross, ppair, rec, img)
             tree_update(a, tt, tw, tpair, ppair, kpair, tcross)
             continue
         # a collision
@@ -416,6 +437,8 @@ def run_events(t_limit, max_coll, now, rec, spin, partner, last, img, cell, head
                 L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
         predict(b, t, -1, 0, True, True, rec, partner, img, cell, head, nxt, nside, w,
                 L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
+        if N >= PREFETCH_N:
+            prefetch_partner(r, tpair, tcross, ppair, rec, img)
         tree_update(a, tt, tw, tpair, ppair, kpair, tcross)
         tree_update(b, tt, tw, tpair, ppair, kpair, tcross)
         if ncoll[0] >= max_coll:
