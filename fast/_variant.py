@@ -359,9 +359,10 @@ def prefetch_runner_up(a, tt, tw, tpair, rec, img, N):
 @njit(inline="always", **_JIT)
 def prefetch_partner(r, tpair, tcross, ppair, rec, img):
     """Large N, at the end of an event (when the runner-up r's records, prefetched at its start,
-    have arrived): if r's next event is a pair event, its partner's event record (whose
-    collision counter decides whether the event still holds), its x, v and clock and its image
-    counters, which the collision reads (measured: README, "Performance")."""
+    have arrived): if r's next event is a pair event, its partner's records: the int32 one
+    (its collision counter, which decides whether the event still holds, and its image
+    counters), x, v and clock, which the collision reads, and the event record, which the tree
+    update reads (measured: README, "Performance")."""
     if tpair[r] <= tcross[r]:
         p = ppair[r]
         if p >= 0:

@@ -51,9 +51,10 @@ def _view(fn, doc):
 
 
 #: the event record of a particle: its earliest pair event (time, partner, the partner's ev at
-#: prediction, kind), its next cell crossing (time, code 2 d + (v > 0)) and its collisions
+#: prediction, kind), its next cell crossing (time, code 2 d + (v > 0)) and the previous
+#: particle in its cell (its collision counter ev is in the int32 record: kernels.EVO)
 EVENT_DTYPE = np.dtype([("tpair", np.float64), ("tcross", np.float64), ("ppair", np.int32),
-                        ("cpair", np.int32), ("ev", np.int32), ("kpair", np.int8),
+                        ("cpair", np.int32), ("prv", np.int32), ("kpair", np.int8),
                         ("ccross", np.int8), ("pad", np.int16)])
 
 
@@ -69,7 +70,7 @@ class FastState:
     spin: np.ndarray     # (1 or 3, N) with rotation, else a size-0 placeholder never read
     last: np.ndarray     # (N,) the t_c model's last collision times, else size 0
     ints: np.ndarray     # (N K.IR,) int32 records: image counters, cell coordinates, the last
-    #                      partner (-1 for none), the previous particle in the cell
+    #                      partner (-1 for none), the collisions of the particle
     head: np.ndarray     # (cells,) linked cells: first particle of each cell
     events: np.ndarray   # (N,) EVENT_DTYPE records
     tt: np.ndarray       # (S,) the 4-ary tournament tree (kernels.tree_sizes): times,
@@ -100,8 +101,8 @@ class FastState:
     img = _view(lambda s: s._irows()[:, K.IO:K.IO + s.dim].T, "(D, N) image counters")
     cell = _view(lambda s: s._irows()[:, K.CELLO:K.CELLO + 3].T, "(3, N) cell coordinates")
     partner = _view(lambda s: s._irows()[:, K.PO], "(N,) last partner, -1 for none")
-    prv = _view(lambda s: s._irows()[:, K.PRVO], "(N,) previous particle in the cell")
-    ev = _view(lambda s: s.events["ev"], "(N,) collisions of each particle")
+    prv = _view(lambda s: s.events["prv"], "(N,) previous particle in the cell")
+    ev = _view(lambda s: s._irows()[:, K.EVO], "(N,) collisions of each particle")
     tpair = _view(lambda s: s.events["tpair"], "(N,) earliest pair event: time")
     ppair = _view(lambda s: s.events["ppair"], "(N,) its partner")
     cpair = _view(lambda s: s.events["cpair"], "(N,) the partner's ev at prediction")
@@ -145,8 +146,8 @@ class FastEngine(Engine):
         ns = 1 if D == 2 else 3
         ints = aligned(N * K.IR, i32, 0)
         ints[K.PO::K.IR] = -1
-        ints[K.PRVO::K.IR] = -1
         events = aligned(N, EVENT_DTYPE, 0)
+        events["prv"] = -1
         events["tpair"] = math.inf
         events["tcross"] = math.inf
         events["ppair"] = -1

@@ -63,11 +63,14 @@ INF = math.inf
 # of a neighbour scan loads one line for them instead of seven (measured: README, "Performance").
 # Columns: x at XO + d, v at VO + d, the clock at CO (the same in 2D).  The int32 record of a
 # particle, IR entries: image counters at IO + d, cell coordinates at CELLO + d, the last
-# partner at PO, the previous particle in the cell at PRVO.  The next particle of the particle's cell (the linked
-# cells) is column NX of the record, as a float64 (exact for N < 2^53): the scan follows it
-# from record to record.
+# partner at PO, the particle's collision counter at EVO: a scan loads this record of every
+# candidate for its image counters, so the counter of the partner it finds (which the pair event
+# keeps) is in the cache, not one more load from memory at large N (measured: README,
+# "Performance").  The next particle of the particle's cell (the linked cells) is column NX of
+# the record, as a float64 (exact for N < 2^53): the scan follows it from record to record;
+# the previous one is in the event record (fast.engine.EVENT_DTYPE).
 R, XO, VO, CO, NX = 8, 0, 3, 6, 7
-IR, IO, CELLO, PO, PRVO = 8, 0, 3, 6, 7
+IR, IO, CELLO, PO, EVO = 8, 0, 3, 6, 7
 KIND_COLLISION, KIND_CROSSING, KIND_HORIZON = 0, 1, 2
 # status codes returned by the kernel: those of the engine interface
 REACHED_TIME, REACHED_COLLISIONS, NO_EVENTS = (int(Status.REACHED_TIME), int(Status.REACHED_COLLISIONS),
