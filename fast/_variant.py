@@ -31,8 +31,8 @@ collide_2d, collide_3d, collide_smooth_2d, collide_smooth_3d = COLLISION_FUNCTIO
 FRICTION_ARGS = LAW_NCOEF[LAW] == 5
 COUNTED = LAW_COUNTS[LAW]
 #: from this N on (the state no longer fits the caches), a scan prefetches the first particle
-#: of each cell, an event its tree path, the runner-up's records and its partner's (measured:
-#: README)
+#: of each cell, an event its tree path and the runner-up's records, and then what the
+#: runner-up's event reads first (measured: README)
 PREFETCH_N = 32768
 #: an event's prefetch of a tree path stops below this position (the nodes above, the root's
 #: first levels, stay cached; the value as measured)
@@ -357,18 +357,50 @@ def prefetch_runner_up(a, tt, tw, tpair, rec, img, N):
 
 
 @njit(inline="always", **_JIT)
-def prefetch_partner(r, tpair, tcross, ppair, rec, img):
-    """Large N, at the end of an event (when the runner-up r's records, prefetched at its start,
-    have arrived): if r's next event is a pair event, its partner's records: the int32 one
-    (its collision counter, which decides whether the event still holds, and its image
-    counters), x, v and clock, which the collision reads, and the event record, which the tree
-    update reads (measured: README, "Performance")."""
+def wrapped_cell(x, y, z, nside):
+    """The index of the cell at coordinates (x, y, z), each folded into [0, nside) (z = 0 in 2D)."""
+    x = (x + nside) % nside
+    y = (y + nside) % nside
+    if THREE_D:
+        return (((z + nside) % nside) * nside + y) * nside + x
+    return y * nside + x
+
+
+@njit(inline="always", **_JIT)
+def prefetch_next_event(r, tpair, tcross, ppair, ccross, rec, img, cell, head, nside):
+    """Large N, at the end of an event (when the records of the runner-up r, prefetched at its
+    start, have arrived): what r's next event reads first.  A pair event: its partner's records,
+    the int32 one (its collision counter, which decides whether the event still holds, and its
+    image counters), x, v and clock, which the collision reads, and the event record, which the
+    tree update reads.  A crossing: the list heads of the cell r enters (its move) and of the
+    slab of cells beyond it (its scan) (measured: README, "Performance")."""
     if tpair[r] <= tcross[r]:
         p = ppair[r]
         if p >= 0:
             prefetch(tpair, p)
             prefetch(rec, p * R)
             prefetch(img, p * IR)
+        return
+    code = ccross[r]
+    d = code >> 1
+    s = 1 if code & 1 else -1
+    x = cell[0, r] + (s if d == 0 else 0)
+    y = cell[1, r] + (s if d == 1 else 0)
+    z = (cell[2, r] + (s if d == 2 else 0)) if THREE_D else 0
+    prefetch(head, wrapped_cell(x, y, z, nside))
+    # the slab: one step further in d, every neighbour in the other dimensions
+    x = x + (s if d == 0 else 0)
+    y = y + (s if d == 1 else 0)
+    z = z + (s if d == 2 else 0)
+    for oa in range(-1, 2):
+        for ob in range(-1 if THREE_D else 0, 2 if THREE_D else 1):
+            if d == 0:
+                k = wrapped_cell(x, y + oa, z + ob, nside)
+            elif d == 1:
+                k = wrapped_cell(x + oa, y, z + ob, nside)
+            else:
+                k = wrapped_cell(x + oa, y + ob, z, nside)
+            prefetch(head, k)
 
 
 @njit(**_JIT)
@@ -397,7 +429,7 @@ def run_events(t_limit, max_coll, now, rec, spin, partner, last, img, cell, head
             predict(a, t, sd, ss, False, True, rec, partner, img, cell, head, nxt,
                     nside, w, L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
             if N >= PREFETCH_N:
-                prefetch_partner(r, tpair, tcross, ppair, rec, img)
+                prefetch_next_event(r, tpair, tcross, ppair, ccross, rec, img, cell, head, nside)
             tree_update(a, tt, tw, tpair, ppair, kpair, tcross)
             continue
         b = ppair[a]
@@ -413,7 +445,7 @@ def run_events(t_limit, max_coll, now, rec, spin, partner, last, img, cell, head
                     img, cell, head, nxt, nside, w, L, N, ev, tpair, ppair, cpair, kpair,
                     tcross, ccross)
             if N >= PREFETCH_N:
-                prefetch_partner(r, tpair, tcross, ppair, rec, img)
+                prefetch_next_event(r, tpair, tcross, ppair, ccross, rec, img, cell, head, nside)
             tree_update(a, tt, tw, tpair, ppair, kpair, tcross)
             continue
         # a collision
@@ -439,7 +471,7 @@ def run_events(t_limit, max_coll, now, rec, spin, partner, last, img, cell, head
         predict(b, t, -1, 0, True, True, rec, partner, img, cell, head, nxt, nside, w,
                 L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
         if N >= PREFETCH_N:
-            prefetch_partner(r, tpair, tcross, ppair, rec, img)
+            prefetch_next_event(r, tpair, tcross, ppair, ccross, rec, img, cell, head, nside)
         tree_update(a, tt, tw, tpair, ppair, kpair, tcross)
         tree_update(b, tt, tw, tpair, ppair, kpair, tcross)
         if ncoll[0] >= max_coll:
