@@ -68,6 +68,22 @@ def pair_time(si, i, j, kx, ky, kz, rec, partner, L):
                            rec[b + CO], kx * L, ky * L, skip)
 
 
+@njit(inline="always", **_JIT)
+def scan_chain(j, i, si, ix, iy, iz, wx, wy, wz, tbest, jbest, rec, partner, img, nxt, L):
+    """The particles of one cell's list from j on: the running best (time, partner)."""
+    while j >= 0:
+        if j != i:
+            kx = float(img[j * IR] - ix + wx)
+            ky = float(img[j * IR + 1] - iy + wy)
+            kz = float(img[j * IR + 2] - iz + wz) if THREE_D else 0.0
+            t = pair_time(si, i, j, kx, ky, kz, rec, partner, L)
+            better = (t < tbest) | ((t == tbest) & (j < jbest))
+            tbest = t if better else tbest
+            jbest = j if better else jbest
+        j = int(nxt[j])
+    return tbest, jbest
+
+
 @njit(**_JIT)
 def scan(i, now, slab_dim, slab_sign, rec, partner, img, cell, head, nxt, nside, L, N):
     """Earliest event of particle i: (time, partner, kind).  slab_dim < 0: all neighbour
@@ -113,6 +129,46 @@ def scan(i, now, slab_dim, slab_sign, rec, partner, img, cell, head, nxt, nside,
     ix = img[i * IR]
     iy = img[i * IR + 1]
     iz = img[i * IR + 2] if THREE_D else 0
+    # 3D, a cell away from the box's faces (the most, (1 - 2 / nside)^3): no fold, the cells
+    # to scan at fixed offsets of its index, in loops of fixed length (the general loops
+    # below cost about as much as the candidates; in 2D, with 9 cells, this path did not pay:
+    # measured, README "Performance")
+    if THREE_D and ((cx >= 1) & (cx <= nside - 2) & (cy >= 1) & (cy <= nside - 2) &
+                    (cz >= 1) & (cz <= nside - 2)):
+        c = (cz * nside + cy) * nside + cx
+        if slab_dim < 0:
+            if N >= PREFETCH_N:
+                for oz in range(-1, 2):
+                    for oy in range(-1, 2):
+                        base = c + (oz * nside + oy) * nside
+                        for ox in range(-1, 2):
+                            j = head[base + ox]
+                            j = j if j >= 0 else i
+                            prefetch(rec, j * R)
+                            prefetch(img, j * IR)
+            for oz in range(-1, 2):
+                for oy in range(-1, 2):
+                    base = c + (oz * nside + oy) * nside
+                    for ox in range(-1, 2):
+                        tbest, jbest = scan_chain(head[base + ox], i, si, ix, iy, iz, 0, 0, 0,
+                                                  tbest, jbest, rec, partner, img, nxt, L)
+        else:
+            sd = 1 if slab_dim == 0 else (nside if slab_dim == 1 else nside * nside)
+            sa = nside if slab_dim == 0 else 1
+            sb = nside * nside if slab_dim != 2 else nside
+            base = c + slab_sign * sd
+            if N >= PREFETCH_N:
+                for oa in range(-1, 2):
+                    for ob in range(-1, 2):
+                        j = head[base + oa * sa + ob * sb]
+                        j = j if j >= 0 else i
+                        prefetch(rec, j * R)
+                        prefetch(img, j * IR)
+            for oa in range(-1, 2):
+                for ob in range(-1, 2):
+                    tbest, jbest = scan_chain(head[base + oa * sa + ob * sb], i, si, ix, iy, iz,
+                                              0, 0, 0, tbest, jbest, rec, partner, img, nxt, L)
+        return tbest, jbest, kbest
     # the offsets of the cells to scan in each dimension: all three, or the one slab side
     lx = slab_sign if slab_dim == 0 else -1
     hx = slab_sign if slab_dim == 0 else 1
@@ -143,17 +199,8 @@ def scan(i, now, slab_dim, slab_sign, rec, partner, img, cell, head, nxt, nside,
             row = (nz * nside + ny) * nside if THREE_D else ny * nside
             for ox in range(lx, hx + 1):
                 nx, wx = neighbour_cell(cx, ox, nside)
-                j = head[row + nx]
-                while j >= 0:
-                    if j != i:
-                        kx = float(img[j * IR] - ix + wx)
-                        ky = float(img[j * IR + 1] - iy + wy)
-                        kz = float(img[j * IR + 2] - iz + wz) if THREE_D else 0.0
-                        t = pair_time(si, i, j, kx, ky, kz, rec, partner, L)
-                        better = (t < tbest) | ((t == tbest) & (j < jbest))
-                        tbest = t if better else tbest
-                        jbest = j if better else jbest
-                    j = int(nxt[j])
+                tbest, jbest = scan_chain(head[row + nx], i, si, ix, iy, iz, wx, wy, wz, tbest,
+                                          jbest, rec, partner, img, nxt, L)
     return tbest, jbest, kbest
 
 @njit(**_JIT)
