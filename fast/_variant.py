@@ -30,8 +30,8 @@ collide_2d, collide_3d, collide_smooth_2d, collide_smooth_3d = COLLISION_FUNCTIO
 #: sliding flag last (Coulomb friction); False compiles none of it (numba prunes the branches)
 FRICTION_ARGS = LAW_NCOEF[LAW] == 5
 COUNTED = LAW_COUNTS[LAW]
-#: from this N on (the state no longer fits the caches), a scan prefetches the first particle
-#: of each cell, an event its tree path and the runner-up's records, and then what the
+#: from this N on (well past the L2; the threshold as measured), a scan prefetches the first
+#: particle of each cell, an event its tree path and the runner-up's records, and then what the
 #: runner-up's event reads first (measured: README)
 PREFETCH_N = 32768
 #: an event's prefetch of a tree path stops below this position (the nodes above, the root's
@@ -131,8 +131,8 @@ def scan(i, now, slab_dim, slab_sign, rec, partner, img, cell, head, nxt, nside,
     iz = img[i * IR + 2] if THREE_D else 0
     # 3D, a cell away from the box's faces (the most, (1 - 2 / nside)^3): no fold, the cells
     # to scan at fixed offsets of its index, in loops of fixed length (the general loops
-    # below cost about as much as the candidates; in 2D, with 9 cells, this path did not pay:
-    # measured, README "Performance")
+    # below cost about as much as the candidates; in 2D, with 9 cells, this path was mixed,
+    # 0.96 to 1.02: measured, README "Performance")
     if THREE_D and ((cx >= 1) & (cx <= nside - 2) & (cy >= 1) & (cy <= nside - 2) &
                     (cz >= 1) & (cz <= nside - 2)):
         c = (cz * nside + cy) * nside + cx
@@ -383,8 +383,10 @@ def prefetch_runner_up(a, tt, tw, tpair, rec, img, N):
     that their loads (from memory, at this N) overlap the work of this event.  After the event
     of particle a only a's events (and its partner's) change, so the next event is a's, its
     partner's or the runner-up's: the best of the siblings along a's leaf path, found by time
-    alone (a hint: ties need not be ordered).  Its event record, its x, v and clock, its image
-    counters and cell, and its tree path; returns it (measured: README, "Performance")."""
+    alone (a hint: ties need not be ordered).  At a collision that is mostly the partner (its
+    leaf holds the same pair event), whose records the collision reads at once.  Its event
+    record, its x, v and clock, its int32 record (image counters, cell, collision counter) and
+    its tree path; returns it (measured: README, "Performance")."""
     q = tree_leaf_base(N) + a
     best = INF
     pos = TREE_ROOT

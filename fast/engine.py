@@ -63,7 +63,8 @@ class FastState:
     """Every array of a run, event queue included (what a checkpoint holds).  i32 indices and
     counters fit (N < 2^31).  The per-particle arrays are packed, so that what one step reads
     of a particle lies in one cache line each: the records rec (float64: x, v, clock, next in
-    cell), ints (int32: image counters, cell, last partner, previous in cell) and events; the
+    cell), ints (int32: image counters, cell, last partner, collision counter) and events (pair
+    event, crossing, previous in cell); the
     names of the former separate arrays (x, v, clock, img, cell, ...) are views into them."""
     rec: np.ndarray      # (N K.R,) float64 records: x (valid at the clock, in [0, L)), v, the
     #                      clock (time of the last collision, the delayed update), next in cell

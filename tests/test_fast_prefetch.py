@@ -1,9 +1,9 @@
-"""The fast engine's large-N code paths (issue 17): from PREFETCH_N particles on, the event loop
-prefetches the first particle of each scanned cell, the tree paths of an event and the records
-of the tree's runner-up.  A prefetch only changes when memory is read, never a value: a variant
-compiled with PREFETCH_N = 0 (every path taken at a small N) carries out the same events, bit
-for bit, as the default one (which takes none of them there), through collisions, crossings and
-re-predictions alike."""
+"""The fast engine's large-N code paths (issue 17): from PREFETCH_N particles on, the event
+loop prefetches the first particle of each scanned cell, the tree paths of an event, the
+records of the tree's runner-up and what the runner-up's event reads first.  A prefetch only
+changes when memory is read, never a value: a variant compiled with PREFETCH_N = 0 (every path
+taken at a small N) carries out the same events, bit for bit, as the default one (which takes
+none of them there), through collisions, crossings and re-predictions alike, in 2D and 3D."""
 import math
 
 import numpy as np
@@ -24,12 +24,13 @@ def prefetching_kernels(engine):
     text = K.variant_source(*key)
     assert text.count(DEFAULT_LINE) == 1, "the template's PREFETCH_N line changed"
     text = text.replace(DEFAULT_LINE, "PREFETCH_N = 0\n")
-    tag = f"{engine.D}d_" + "".join("1" if v else "0" for v in key[1:4]) + "_prefetch_all"
+    tag = (f"{engine.D}d_" + "".join("1" if v else "0" for v in key[1:4]) +
+           f"_{engine.law.name}_prefetch_all")
     mod = load_variant(text, "roughgas.fast._variant", tag)
     return K.Kernels(run_events=mod.run_events, predict_all=mod.predict_all)
 
 
-@pytest.mark.parametrize("dim", [3])
+@pytest.mark.parametrize("dim", [2, 3])
 def test_prefetch_paths_change_no_event(dim):
     sc = scene_from_dict(dict(dimension=dim, particles=400, volume_fraction=0.1, restitution=0.9,
                               tangential_restitution=-1.0, seed=5, equilibration=2,
