@@ -84,6 +84,15 @@ def scan_chain(j, i, si, ix, iy, iz, wx, wy, wz, tbest, jbest, rec, partner, img
     return tbest, jbest
 
 
+@njit(inline="always", **_JIT)
+def prefetch_first(j, i, rec, img):
+    """Large N: the records (x, v, clock; image counters) of j, the first particle of a cell to
+    scan, prefetched (an empty cell, j < 0, prefetches i's own, already cached)."""
+    j = j if j >= 0 else i
+    prefetch(rec, j * R)
+    prefetch(img, j * IR)
+
+
 @njit(**_JIT)
 def scan(i, now, slab_dim, slab_sign, rec, partner, img, cell, head, nxt, nside, L, N):
     """Earliest event of particle i: (time, partner, kind).  slab_dim < 0: all neighbour
@@ -142,10 +151,7 @@ def scan(i, now, slab_dim, slab_sign, rec, partner, img, cell, head, nxt, nside,
                     for oy in range(-1, 2):
                         base = c + (oz * nside + oy) * nside
                         for ox in range(-1, 2):
-                            j = head[base + ox]
-                            j = j if j >= 0 else i
-                            prefetch(rec, j * R)
-                            prefetch(img, j * IR)
+                            prefetch_first(head[base + ox], i, rec, img)
             for oz in range(-1, 2):
                 for oy in range(-1, 2):
                     base = c + (oz * nside + oy) * nside
@@ -160,10 +166,7 @@ def scan(i, now, slab_dim, slab_sign, rec, partner, img, cell, head, nxt, nside,
             if N >= PREFETCH_N:
                 for oa in range(-1, 2):
                     for ob in range(-1, 2):
-                        j = head[base + oa * sa + ob * sb]
-                        j = j if j >= 0 else i
-                        prefetch(rec, j * R)
-                        prefetch(img, j * IR)
+                        prefetch_first(head[base + oa * sa + ob * sb], i, rec, img)
             for oa in range(-1, 2):
                 for ob in range(-1, 2):
                     tbest, jbest = scan_chain(head[base + oa * sa + ob * sb], i, si, ix, iy, iz,
@@ -187,10 +190,7 @@ def scan(i, now, slab_dim, slab_sign, rec, partner, img, cell, head, nxt, nside,
                 row = (nz * nside + ny) * nside if THREE_D else ny * nside
                 for ox in range(lx, hx + 1):
                     nx, wx = neighbour_cell(cx, ox, nside)
-                    j = head[row + nx]
-                    j = j if j >= 0 else i
-                    prefetch(rec, j * R)
-                    prefetch(img, j * IR)
+                    prefetch_first(head[row + nx], i, rec, img)
     # x innermost: the head entries of one row of cells are adjacent in memory
     for oz in range(lz, hz + 1):
         nz, wz = neighbour_cell(cz, oz, nside) if THREE_D else (0, 0)
