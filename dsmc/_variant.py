@@ -6,11 +6,12 @@ functions that numba caches on disk.  The algorithm is described in :mod:`roughg
 
 State layout (arrays of :class:`roughgas.dsmc.engine.DSMCState`): v (N, D) velocities and w
 (N, 1 or 3) spins in the scaled unit (physical = stored * 2**ints[EXP]) and count (N,), views
-into one record per particle; sp (N,) float32 bounds S_i >= |v_i - V| (scaled); rng = [main
-SplitMix64 state, candidate counter, candidate key]; ints = [collisions, collisions since the
-start, EXP, pending i, pending j, drift removals]; reals = [time of the last collision, time of
-the pending collision, SMAX = max_i S_i, V = (VX, VY, VZ) the reference velocity of the
-majorant], all in the scaled unit but the times.
+into one record per particle; sp (N,) float32 bounds S_i >= |v_i - V| (scaled, whole quanta);
+rng = [main SplitMix64 state, trial counter, trial key, candidate counter, candidate key];
+ints = [collisions, collisions since the start, EXP, pending i, pending j, drift removals,
+sum_i S_i in quanta]; reals = [time of the last collision, time of the pending collision,
+SMAX >= max_i S_i, V = (VX, VY, VZ) the reference velocity of the bounds], all in the scaled
+unit but the times.
 """
 import math
 
@@ -18,8 +19,9 @@ import numpy as np
 from numba import njit
 
 from roughgas.dsmc.kernels import (COLLISION_FUNCTIONS, C_SLIDING, FULL_EVERY, INF, LAW_COUNTS, LAW_NCOEF,
-                                   NO_EVENTS, REACHED_COLLISIONS, REACHED_TIME, _JIT, GOLDEN, LOW32, S32,
-                                   lemire_local, mix, normal_2d, normal_3d, prefetch, splitmix, to_mid)
+                                   NO_EVENTS, QUANTUM, REACHED_COLLISIONS, REACHED_TIME, _JIT, GOLDEN,
+                                   LOW32, S32, lemire_local, mix, normal_2d, normal_3d, prefetch,
+                                   splitmix, to_mid)
 
 THREE_D = False  # @flag dimension == 3
 ROT = False  # @flag rotation
@@ -31,27 +33,34 @@ FRICTION_ARGS = LAW_NCOEF[LAW] == 5
 COUNTED = LAW_COUNTS[LAW]
 RADIUS = 0.5
 
-NCOLL, NTOTAL, EXP, PI, PJ, BOOSTS = 0, 1, 2, 3, 4, 5
+NCOLL, NTOTAL, EXP, PI, PJ, BOOSTS, SSUM = 0, 1, 2, 3, 4, 5, 6
 TIME, PEND_T, SMAX, VREF = 0, 1, 2, 3
-RNG_MAIN, RNG_COUNT, RNG_KEY = 0, 1, 2
+RNG_MAIN, RNG_TRIAL, RNG_TKEY, RNG_PAIR, RNG_PKEY = 0, 1, 2, 3, 4
 C_COLL = 0
-#: the stored speed bound S_i = float32(|v_i - V| (1 + 2^-20) + 2^-100) >= |v_i - V|: the
-#: factor covers the round-off of |v_i - V| (a few 2^-53) and of the float32 rounding (2^-24),
-#: the term speeds too small for a normal float32
+#: the stored speed bound S_i >= |v_i - V|: float32(|v_i - V| (1 + 2^-20)) rounded up to a
+#: multiple of QUANTUM.  The factor covers the round-off of |v_i - V| (a few 2^-53) and of the
+#: float32 rounding (2^-24); every bound is then a whole number of quanta (exact in float32: a
+#: bound below 2^-5 has fewer than 24 significant bits as a multiple of 2^-28, one at or above
+#: it is a multiple of its own ulp >= 2^-28), so their sum ints[SSUM] is an exact integer, kept
+#: exactly from collision to collision.  Every bound stays below about 4 (a collision that raises SMAX
+#: to 4 or more triggers the full recomputation at once), so the sum stays below 2^30 N plus
+#: the new bounds of one collision: far from 2^63 for N < 2^31.  A quantum is 2^-28 of the
+#: scale (max |v| is about 1): slower particles get a bound above their speed, which costs
+#: trials, not exactness.
 SAFETY = 1.0 + 2.0 ** -20
-FLOOR = 2.0 ** -100
-#: the candidates' memory is prefetched this many candidates ahead
-AHEAD = np.uint64(8)
-TWO_GOLDEN = np.uint64((2 * 0x9E3779B97F4A7C15) % 2 ** 64)
+PER_QUANTUM = 1.0 / QUANTUM
+#: the trials' and the candidates' memory is prefetched this many of them ahead
+TRIALS_AHEAD = np.uint64(8)
+PAIRS_AHEAD = np.uint64(4)
 #: the running product of uniforms is turned into a logarithm below this (no underflow)
 TINY = 2.0 ** -900
 
 
 @njit(**_JIT)
 def refresh(v, w, sp, ints, reals, full):
-    """Every ``period`` collisions: the majorant SMAX = max_i S_i anew (the stored bounds S_i
+    """Every ``period`` collisions: the trials' bound SMAX = max_i S_i anew (the stored bounds S_i
     stay true bounds between collisions; SMAX only grows in between, so its staleness costs
-    candidates, not exactness): one pass over the small float32 array.  When full is set
+    trials, not exactness): one pass over the small float32 array.  When full is set
     (every FULL_EVERY-th time), or when the largest bound leaves [1/4, 4) (twice the scale
     window of the full one), the full recomputation :func:`refresh_full`."""
     if full:
@@ -129,57 +138,66 @@ def refresh_full(v, w, sp, ints, reals):
         for d in range(D):
             reals[VREF + d] = 0.0
         ints[BOOSTS] += 1
-    smax = 0.0
+    smax = 0
+    total = 0
     for i in range(N):
         s = 0.0
         for d in range(D):
             x = v[i, d] - reals[VREF + d]
             s += x * x
-        b = speed_bound(s)
-        sp[i] = b
-        if b > smax:
-            smax = b
-    reals[SMAX] = smax
+        q = speed_bound(s)
+        sp[i] = np.float32(q * QUANTUM)
+        total += q
+        if q > smax:
+            smax = q
+    reals[SMAX] = smax * QUANTUM
+    ints[SSUM] = total
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def speed_bound(s2):
-    """The float32 S >= sqrt(s2) stored for a particle with |v - V|^2 = s2 (see SAFETY)."""
-    return np.float32(math.sqrt(s2) * SAFETY + FLOOR)
+    """The bound S >= sqrt(s2) stored for a particle with |v - V|^2 = s2, in quanta (see
+    SAFETY): S = quanta * QUANTUM, exact in float32."""
+    return np.int64(math.ceil(np.float64(np.float32(math.sqrt(s2) * SAFETY)) * PER_QUANTUM))
 
 
 @njit(inline="always", **_JIT)
-def rate(ints, reals, lam0):
-    """The candidates' total rate Lambda = lam0 u_max, u_max = 2 SMAX in physical units."""
-    return lam0 * math.ldexp(2.0 * reals[SMAX], ints[EXP])
+def rate_unit(ints, lam0, N):
+    """The candidates' total rate per quantum of the sum of the bounds, physical:
+    Lambda = rate_unit * ints[SSUM] (:func:`schedule_at`)."""
+    return (2.0 * lam0 / N) * math.ldexp(QUANTUM, ints[EXP])
 
 
 @njit(inline="always", **_JIT)
-def schedule(v, w, sp, count, rng, ints, reals, lam0, thr_n, thr_n1):
+def schedule(v, w, sp, count, rng, ints, reals, lam0, thr_n):
     """:func:`schedule_at` with the rate computed here (the engine's own call)."""
-    schedule_at(v, w, sp, count, rng, ints, reals, rate(ints, reals, lam0), thr_n, thr_n1)
+    lam = rate_unit(ints, lam0, v.shape[0]) * np.float64(ints[SSUM])
+    schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n)
 
 
 @njit(inline="always", **_JIT)
-def schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n, thr_n1):
-    """The next accepted candidate after the collision at reals[TIME]: candidates at total rate
-    Lambda = lam0 * u_max (u_max = 2 max_k S_k, physical), a uniform ordered pair i != j each,
-    accepted with probability |v_i - v_j| / u_max in two stages: first with probability
-    (S_i + S_j) / u_max (the small float32 array of speed bounds only), then with probability
-    |v_i - v_j| / (S_i + S_j) (S_i + S_j >= |v_i - V| + |v_j - V| >= |g|): the product is
-    the one probability.  Candidate c is a function of the counter c and the key only: its
-    pair from output 2c + 1 of the key's stream, and from output 2c + 2 two 32-bit uniforms
-    (k + 1/2) 2^-32, the high half for the first stage and the low half for its waiting time.
-    (A 32-bit uniform moves an acceptance probability by at most 2^-33 and cuts the Exp(1)
-    tail at 22.9, where its probability is 1e-10: beyond any statistic; one output instead of
-    a second draw per candidate made the loop 5 % faster.)  Its memory (S, and the packed
-    record of v, w and count) is prefetched AHEAD candidates before.  The waiting time to the
-    accepted one is the sum of one Exp(1) per candidate over lam = Lambda (:func:`rate`, which
-    the caller keeps: an ldexp per collision cost 5 %), computed as -log of the product of the
-    uniforms.  The main stream gives the second stage's uniform and Lemire's redraws.  Inlined
-    into :func:`run` (no call per collision); the engine calls :func:`schedule`."""
+def schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n):
+    """The next accepted candidate after the collision at reals[TIME].  Candidate pairs
+    {i, j} come at the rate k (S_i + S_j) each (k = 2 lam0 / (N (N - 1))), in all
+    Lambda = k (N - 1) sum_i S_i = lam, and are accepted with probability |g| / (S_i + S_j)
+    (S_i + S_j >= |v_i - V| + |v_j - V| >= |g|): each pair collides at the rate k |g|.  A
+    candidate is drawn as i with probability S_i / sum S (trials: i uniform, kept with
+    probability S_i / SMAX, SMAX >= every S_i) and j uniform among the N - 1 others, which
+    gives {i, j} the probability (S_i + S_j) / ((N - 1) sum S); an accepted pair is put in
+    a random order (a bit of the second stage's draw), so that each ordered pair has the
+    probability |g_ij| / sum |g|.  Trial t is a function of its counter and key only (i from
+    the high, its uniform from the low 32 bits of output t of the trial stream), and so is
+    candidate c (j from the high, its waiting-time uniform from the low 32 bits of output c
+    of the candidate stream): their memory (S and the packed record) is prefetched
+    TRIALS_AHEAD trials and PAIRS_AHEAD candidates before.  (A 32-bit uniform moves an
+    acceptance probability by at most 2^-33 and cuts the Exp(1) tail at 22.9, where its
+    probability is 1e-10: beyond any statistic.)  The waiting time to the accepted
+    one is the sum of one Exp(1) per candidate over lam, computed as -log of the product of
+    the uniforms.  The main stream gives the second stage's uniform and every redraw (of
+    Lemire's method, or of j = i).  Inlined into :func:`run`; the engine calls
+    :func:`schedule`."""
     N = v.shape[0]
-    umax = 2.0 * reals[SMAX]
+    smax = reals[SMAX]
     if not (lam > 0.0) or not math.isfinite(lam):
         reals[PEND_T] = INF
         ints[PI] = -1
@@ -188,52 +206,55 @@ def schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n, thr_n1):
     prod = 1.0
     acc = 0.0
     n = np.uint64(N)
-    n1 = np.uint64(N - 1)
     tn = np.uint64(thr_n)
-    tn1 = np.uint64(thr_n1)
     st = rng[RNG_MAIN]          # the generators' states in registers for the loop
-    c = rng[RNG_COUNT]
-    key = rng[RNG_KEY]
+    tc = rng[RNG_TRIAL]
+    tkey = rng[RNG_TKEY]
+    pc = rng[RNG_PAIR]
+    pkey = rng[RNG_PKEY]
     while True:
-        # the candidate AHEAD steps on: its pair (up to Lemire's rare redraws), prefetched
-        za = mix(key + (c + AHEAD) * TWO_GOLDEN + GOLDEN)
-        ia = np.int64(((za >> S32) * n) >> S32)
-        ja = np.int64(((za & LOW32) * n1) >> S32)
-        if ja >= ia:
-            ja += 1
-        prefetch(sp, ia)
-        prefetch(sp, ja)
-        prefetch(v, ia)
-        prefetch(v, ja)
-        # candidate c: i from the high, j from the low 32 bits of one output (Lemire: exactly
-        # uniform; a redraw takes the main stream)
-        base = key + c * TWO_GOLDEN
-        z = mix(base + GOLDEN)
-        st, i = lemire_local(z >> S32, n, tn, st)
-        st, j = lemire_local(z & LOW32, n1, tn1, st)
-        if j >= i:
-            j += 1
-        z2 = mix(base + TWO_GOLDEN)
-        u1 = (np.float64(z2 >> S32) + 0.5) * (2.0 ** -32) * umax
-        c += np.uint64(1)
-        prod *= (np.float64(z2 & LOW32) + 0.5) * (2.0 ** -32)
+        # i with probability S_i / sum S
+        while True:
+            za = mix(tkey + (tc + TRIALS_AHEAD + np.uint64(1)) * GOLDEN)
+            ia = np.int64(((za >> S32) * n) >> S32)
+            prefetch(sp, ia)
+            prefetch(v, ia)
+            z = mix(tkey + (tc + np.uint64(1)) * GOLDEN)
+            tc += np.uint64(1)
+            st, i = lemire_local(z >> S32, n, tn, st)
+            if (np.float64(z & LOW32) + 0.5) * (2.0 ** -32) * smax < np.float64(sp[i]):
+                break
+        # its partner j, uniform among the others, and the candidate's waiting-time uniform
+        zb = mix(pkey + (pc + PAIRS_AHEAD + np.uint64(1)) * GOLDEN)
+        jb = np.int64(((zb >> S32) * n) >> S32)
+        prefetch(sp, jb)
+        prefetch(v, jb)
+        z = mix(pkey + (pc + np.uint64(1)) * GOLDEN)
+        pc += np.uint64(1)
+        st, j = lemire_local(z >> S32, n, tn, st)
+        while j == i:
+            st, z2 = splitmix(st)
+            st, j = lemire_local(z2 >> S32, n, tn, st)
+        prod *= (np.float64(z & LOW32) + 0.5) * (2.0 ** -32)
         if prod < TINY:
             acc -= math.log(prod)
             prod = 1.0
         sij = np.float64(sp[i]) + np.float64(sp[j])
-        if u1 < sij:
-            st, z = splitmix(st)
-            u = to_mid(z) * sij
-            gx = v[i, 0] - v[j, 0]
-            gy = v[i, 1] - v[j, 1]
-            g2 = gx * gx + gy * gy
-            if THREE_D:
-                gz = v[i, 2] - v[j, 2]
-                g2 += gz * gz
-            if u * u < g2:
-                break
+        st, z = splitmix(st)
+        u = to_mid(z) * sij
+        gx = v[i, 0] - v[j, 0]
+        gy = v[i, 1] - v[j, 1]
+        g2 = gx * gx + gy * gy
+        if THREE_D:
+            gz = v[i, 2] - v[j, 2]
+            g2 += gz * gz
+        if u * u < g2:
+            if z & np.uint64(1):
+                i, j = j, i
+            break
     rng[RNG_MAIN] = st
-    rng[RNG_COUNT] = c
+    rng[RNG_TRIAL] = tc
+    rng[RNG_PAIR] = pc
     acc -= math.log(prod)
     reals[PEND_T] = reals[TIME] + acc / lam
     ints[PI] = i
@@ -242,7 +263,7 @@ def schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n, thr_n1):
 
 @njit(**_JIT)
 def run(t_limit, max_coll, v, w, sp, count, rng, ints, reals, counters, coef, lam0, period,
-        thr_n, thr_n1):
+        thr_n):
     """Carry out the pending collisions with time < t_limit until ints[NCOLL] reaches
     max_coll; returns the status of the engine interface."""
     cn = coef[0]
@@ -256,7 +277,8 @@ def run(t_limit, max_coll, v, w, sp, count, rng, ints, reals, counters, coef, la
     # collisions to the next refresh (at every multiple of period of ints[NTOTAL]: a function
     # of the state, so chunks and resumes change nothing); a countdown, not a division per collision
     left = period - ints[NTOTAL] % period
-    lam = rate(ints, reals, lam0)
+    unit = rate_unit(ints, lam0, v.shape[0])
+    lam = unit * np.float64(ints[SSUM])
     while True:
         t = reals[PEND_T]
         if t == INF:
@@ -310,15 +332,25 @@ def run(t_limit, max_coll, v, w, sp, count, rng, ints, reals, counters, coef, la
             v[j, 0], v[j, 1] = o[2], o[3]
             s1 = (o[0] - rx) ** 2 + (o[1] - ry) ** 2
             s2 = (o[2] - rx) ** 2 + (o[3] - ry) ** 2
-        # the speed bounds of the pair; a collision can raise one speed: the majorant
-        # follows at once
-        b1 = speed_bound(s1)
-        b2 = speed_bound(s2)
+        # the speed bounds of the pair and their exact sum; a collision can raise one speed:
+        # SMAX follows at once (and the scale, if it leaves the window)
+        q1 = speed_bound(s1)
+        q2 = speed_bound(s2)
+        ints[SSUM] += (q1 - np.int64(np.float64(sp[i]) * PER_QUANTUM)
+                       + q2 - np.int64(np.float64(sp[j]) * PER_QUANTUM))
+        b1 = np.float32(q1 * QUANTUM)
+        b2 = np.float32(q2 * QUANTUM)
         sp[i] = b1
         sp[j] = b2
         if b1 > reals[SMAX] or b2 > reals[SMAX]:
-            reals[SMAX] = max(reals[SMAX], b1, b2)
-            lam = rate(ints, reals, lam0)   # the rate follows the majorant (as after a refresh)
+            reals[SMAX] = max(reals[SMAX], np.float64(b1), np.float64(b2))
+            if reals[SMAX] >= 4.0:
+                refresh_full(v, w, sp, ints, reals)
+                rx = reals[VREF]
+                ry = reals[VREF + 1]
+                rz = reals[VREF + 2]
+                unit = rate_unit(ints, lam0, v.shape[0])
+        lam = unit * np.float64(ints[SSUM])
         reals[TIME] = t
         ints[NCOLL] += 1
         ints[NTOTAL] += 1
@@ -332,7 +364,8 @@ def run(t_limit, max_coll, v, w, sp, count, rng, ints, reals, counters, coef, la
             rx = reals[VREF]
             ry = reals[VREF + 1]
             rz = reals[VREF + 2]
-            lam = rate(ints, reals, lam0)
-        schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n, thr_n1)
+            unit = rate_unit(ints, lam0, v.shape[0])
+            lam = unit * np.float64(ints[SSUM])
+        schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n)
         if ints[NCOLL] >= max_coll:
             return REACHED_COLLISIONS

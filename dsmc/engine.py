@@ -13,25 +13,34 @@ the unit circle/sphere in that average; c_D = E_n[max(0, -ghat.n)] = 1/pi in 2D 
 Given that the pair collides, n has density proportional to max(0, -g.n) (the flux weight; drawn
 directly, :mod:`.kernels`), so (v_i - v_j).n < 0: the pair approaches in the physics
 convention (n from particle 2 to particle 1), which matters since the rough rule is not
-symmetric under n -> -n.  Simulated with a majorant (thinning): candidates at the total rate
-Lambda = [N (N - 1)/2] k c_D u_max, a uniform ordered pair each, accepted with probability
-|g| / u_max.  Each particle stores S_i, a float32 upper bound of |v_i - V| (|v_i - V| (1 + 2^-20)
-+ 2^-100 rounded: the factor exceeds every round-off, the term keeps tiny speeds normal), and
-u_max = 2 max_i S_i >= S_i + S_j >= |v_i - V| + |v_j - V| >= |g| is a true bound for any fixed
-V (the mean velocity at the last recomputation: it keeps the bound tight when the round-off
-drift of the centre of mass is no longer small against the thermal speeds).  The acceptance is
-done in two stages, first with probability (S_i + S_j) / u_max (reading the small array S only),
-then with probability |g| / (S_i + S_j): the product is |g| / u_max, the same process exactly.
-After each collision S_i, S_j and u_max follow the new speeds at once (a collision can increase
-one speed); every ``period`` collisions u_max = 2 max_i S_i is taken anew from the stored bounds
-(it only grows in between, which costs candidates, not exactness), and every 16th time
-everything (scale, reference velocity, every bound) is recomputed exactly.  The candidates are
-drawn from a counter-based stream (candidate c from the outputs 2c + 1, 2c + 2 of a SplitMix64
-stream with its own key: its pair, then two 32-bit uniforms, one for the first stage and one
-for its waiting time), independent of the state, so the loop prefetches the memory of the
-candidate some steps ahead (a cache hint: it changes no number).
+symmetric under n -> -n.  Simulated by thinning with a bound per pair.  Each particle stores
+S_i, a float32 upper bound of |v_i - V|: |v_i - V| (1 + 2^-20) rounded to float32 (the factor
+exceeds every round-off) and then up to a whole number of quanta of 2^-28 (of the scale at
+which max |v| is about 1), so that S_i + S_j >= |v_i - V| + |v_j - V| >= |g| for any fixed V
+(the mean velocity at the last recomputation: it keeps the bounds tight when the round-off
+drift of the centre of mass is no longer small against the thermal speeds), and the sum
+sum_i S_i is an exact integer number of quanta, kept exactly from collision to collision.
+Candidate pairs come at the total rate Lambda = k c_D (N - 1) sum_i S_i, each pair {i, j}
+with probability (S_i + S_j) / ((N - 1) sum_i S_i), and are accepted with probability
+|g| / (S_i + S_j): each pair collides at the rate k c_D |g|, exactly.  A candidate is drawn
+as i with probability S_i / sum_i S_i (trials: i uniform, kept with probability S_i / SMAX,
+SMAX >= every S_i) and j uniform among the other N - 1, which gives the pair that
+probability; the accepted pair is put in a random order, so that every ordered pair (i, j)
+is the next with probability |g_ij| / sum |g| (tested).  Only the trials depend on how far
+the largest bound is above the others (about 3 trials per candidate, each reading one S);
+about 1.5 candidates per collision read the velocities.  After each collision S_i, S_j,
+their sum and SMAX follow the new speeds at once (a collision can increase one speed);
+every ``period`` collisions SMAX = max_i S_i is taken anew from the stored bounds (it only
+grows in between, which costs trials, not exactness), and every 16th time (or when SMAX
+leaves [1/4, 4)) everything (scale, reference velocity, every bound and their sum) is
+recomputed exactly.  The trials and the candidates are drawn from two counter-based streams
+(trial t from output t + 1 of a SplitMix64 stream with its own key: i from its high, the
+uniform from its low 32 bits; candidate c likewise: j, and the uniform of its waiting time),
+independent of the state, so the loop prefetches the memory of trials and candidates some
+steps ahead (a cache hint: it changes no number).
 Rejections change nothing, so the state holds only the next *accepted* candidate (pair and
-time, the waiting time being the sum of one Exp(1)/Lambda per candidate); a call of
+time, the waiting time being the sum of one Exp(1)/Lambda per candidate, trials take no
+time); a call of
 ``advance(t_limit, ...)`` carries out the pending collisions with time < t_limit, so chunk
 and checkpoint boundaries change nothing (tested).
 
@@ -45,21 +54,22 @@ per particle is (N - 1) k sqrt(T/pi); choosing
 makes it nu_E = G T^(1/2) / 2, the Enskog frequency of the event-driven runs (for n = N/V this
 is k = S_D sigma^(D-1) g(2a) / V * N/(N - 1), S_D = 2 pi, 4 pi: the Enskog-Boltzmann collision
 kernel with the density of the N - 1 partners taken as N/V).  So t, tau and collisions per
-particle mean what they mean in the event-driven runs.  Lambda = lam0 * u_max with
-lam0 = N G sqrt(pi) c_D / 4.
+particle mean what they mean in the event-driven runs.  With lam0 = N G sqrt(pi) c_D / 4,
+k c_D = 2 lam0 / (N (N - 1)) and Lambda = (2 lam0 / N) sum_i S_i (physical).
 
 Exact rescaling.  Velocities and spins are stored as physical / 2^EXP (EXP an integer in the
 state); when the bound of max |v|^2 leaves [1/4, 4) at a recomputation, both are multiplied by
 a power of two (exact in binary floating point, as is the collision rule under it: it is linear
-in (v, omega)).  Rates and times use the physical u_max = u_max_scaled * 2^EXP (exact), so the
-run does not depend on the rescaling at all, and cooling over hundreds of decades loses
-nothing.  T, R and snapshots are physical.  The centre-of-mass velocity is zero up to round-off;
+in (v, omega)).  Rates and times use the physical sum of the bounds (its quanta times
+2^(EXP - 28), exact), so the process does not depend on the rescaling (only the bounds of
+particles slower than a quantum of the scale do, which costs trials, not exactness), and
+cooling over hundreds of decades loses nothing.  T, R and snapshots are physical.  The centre-of-mass velocity is zero up to round-off;
 when that round-off drift exceeds 2^-26 of the largest thermal speed (the gas has cooled by
 some 30 decades), a Galilean boost at a recomputation removes it (ints[BOOSTS] counts them),
 so that the relative velocities keep their digits.
 
-Random numbers: SplitMix64 (:mod:`.kernels`), a main stream and the candidates' counter and
-key in the state, seeded from the scene's seed: the same scene and seed give a bit-identical energies.csv.
+Random numbers: SplitMix64 (:mod:`.kernels`), a main stream and the trials' and the
+candidates' counters and keys in the state, seeded from the scene's seed: the same scene and seed give a bit-identical energies.csv.
 
 The run: the initial velocities of :func:`roughgas.core.initial.initial_positions_velocities`
 (its positions are not used), ``scene.equilibration`` collisions per particle with the elastic
@@ -95,7 +105,7 @@ from . import kernels as K
 __all__ = ["DSMCEngine", "DSMCState", "time_scale", "contact_g", "collision_rate_constant",
            "mean_flux_factor"]
 
-NCOLL, NTOTAL, EXP, PI, PJ, BOOSTS = 0, 1, 2, 3, 4, 5
+NCOLL, NTOTAL, EXP, PI, PJ, BOOSTS, SSUM = 0, 1, 2, 3, 4, 5, 6
 TIME, PEND_T, SMAX, VREF = 0, 1, 2, 3
 
 
@@ -135,11 +145,12 @@ class DSMCState:
     :mod:`._variant`."""
     v: np.ndarray         # (N, D) velocities / 2^EXP
     w: np.ndarray         # (N, 1 or 3) spins / 2^EXP with rotation, else (0, 1 or 3)
-    sp: np.ndarray        # (N,) float32 bounds S_i >= |v_i - V| / 2^EXP of the majorant
+    sp: np.ndarray        # (N,) float32 bounds S_i >= |v_i - V| / 2^EXP, whole quanta
     count: np.ndarray     # (N,) collisions of each particle since the start
-    rng: np.ndarray       # (3,) uint64: SplitMix64 state, candidate counter, candidate key
-    ints: np.ndarray      # (6,) collisions since the quench, since the start, EXP, pending i, j,
-                          # drift removals
+    rng: np.ndarray       # (5,) uint64: SplitMix64 state, trial counter and key, candidate
+                          # counter and key
+    ints: np.ndarray      # (7,) collisions since the quench, since the start, EXP, pending i, j,
+                          # drift removals, sum of the speed bounds in quanta
     reals: np.ndarray     # (6,) time of the last collision, of the pending one, max_i S_i,
                           # V (3, zero-padded in 2D) the majorant's reference
     counters: np.ndarray  # (len(COUNTERS),) int64
@@ -176,7 +187,6 @@ class DSMCEngine(Engine):
         #: (scale, drift, every bound) every K.FULL_EVERY = 16 times that (four per particle)
         self.period = max(1, N // 8)
         self.thr_n = K.lemire_threshold(N)
-        self.thr_n1 = K.lemire_threshold(N - 1)
         self._positions = None
 
     def variant(self) -> dict:
@@ -189,7 +199,7 @@ class DSMCEngine(Engine):
         v, w, count = self._packed_record()
         return DSMCState(v=v, w=w, sp=np.zeros(self.N, np.float32), count=count,
                          rng=K.seed_state(self.scene.seed),
-                         ints=np.array([0, 0, 0, -1, -1, 0], np.int64),
+                         ints=np.array([0, 0, 0, -1, -1, 0, 0], np.int64),
                          reals=np.array([0.0, math.inf, 0.0, 0.0, 0.0, 0.0]),
                          counters=np.zeros(len(COUNTERS), np.int64))
 
@@ -231,7 +241,7 @@ class DSMCEngine(Engine):
     def _run(self, t_limit, max_coll, coef) -> int:
         s = self.state
         return self.kern.run(float(t_limit), int(max_coll), s.v, s.w, s.sp, s.count, s.rng, s.ints,
-                             s.reals, s.counters, coef, self.lam0, self.period, self.thr_n, self.thr_n1)
+                             s.reals, s.counters, coef, self.lam0, self.period, self.thr_n)
 
     def _begin(self):
         """Exact majorant and scale, then the first pending collision after reals[TIME]."""
@@ -243,14 +253,20 @@ class DSMCEngine(Engine):
         """The pending collision: the next accepted candidate after reals[TIME] (draws random
         numbers; changes no velocity)."""
         s = self.state
-        self.kern.schedule(s.v, s.w, s.sp, s.count, s.rng, s.ints, s.reals, self.lam0, self.thr_n, self.thr_n1)
+        self.kern.schedule(s.v, s.w, s.sp, s.count, s.rng, s.ints, s.reals, self.lam0, self.thr_n)
+
+    def candidate_rate(self) -> float:
+        """Lambda, the candidates' total rate now (physical): k (N - 1) sum_i S_i with
+        k = 2 lam0 / (N (N - 1)), the sum being ints[SSUM] quanta (module docstring)."""
+        s = self.state
+        return (2.0 * self.lam0 / self.N) * math.ldexp(K.QUANTUM, int(s.ints[EXP])) * float(s.ints[SSUM])
 
     def no_events_reason(self) -> str:
         """DSMC has no receding pairs: NO_EVENTS means that the candidates' rate Lambda
         (lam0 u_max, physical) or the next collision's time left the float64 range, which a gas
         reaches only by cooling for hundreds of decades of T (t grows like T^(-1/2))."""
         s = self.state
-        lam = self.lam0 * math.ldexp(2.0 * float(s.reals[SMAX]), int(s.ints[EXP]))
+        lam = self.candidate_rate()
         what = (f"the candidates' rate Lambda = {lam!r} is no longer a positive finite number"
                 if not (0.0 < lam < math.inf) else
                 f"the time of the next collision overflowed float64 (last collision at t = {self.time!r})")
@@ -267,7 +283,7 @@ class DSMCEngine(Engine):
         _, vel = initial_positions_velocities(sc)
         s.v[:] = vel
         s.w[:] = 0.0
-        s.ints[:] = [0, 0, 0, -1, -1, 0]
+        s.ints[:] = [0, 0, 0, -1, -1, 0, 0]
         s.reals[:] = [0.0, math.inf, 0.0, 0.0, 0.0, 0.0]
         c0 = _time.perf_counter()
         self._begin()
@@ -284,7 +300,7 @@ class DSMCEngine(Engine):
         T = sum_squares(v) / (self.N * self.D)
         s.v[:] = v * (1.0 / math.sqrt(T))
         s.w[:] = 0.0
-        s.ints[:] = [0, 0, 0, -1, -1, 0]
+        s.ints[:] = [0, 0, 0, -1, -1, 0, 0]
         s.reals[:] = [0.0, math.inf, 0.0, 0.0, 0.0, 0.0]
         s.count[:] = 0
         s.counters[:] = 0
@@ -297,7 +313,7 @@ class DSMCEngine(Engine):
         s.w[:] = 0.0
         if self.rotating and spin is not None:
             s.w[:] = spin.reshape(s.w.shape)
-        s.ints[:] = [0, 0, 0, -1, -1, 0]
+        s.ints[:] = [0, 0, 0, -1, -1, 0, 0]
         s.reals[:] = [0.0, math.inf, 0.0, 0.0, 0.0, 0.0]
         self._begin()
 

@@ -63,6 +63,10 @@ for _name, _n in LAW_NCOEF.items():
 #: reference velocity, every speed bound) every FULL_EVERY-th time
 FULL_EVERY = 16
 
+#: the unit of the speed bounds (in the scaled unit of the velocities): every bound is a whole
+#: number of quanta, so that their sum is an exact integer (the variants' speed_bound)
+QUANTUM = 2.0 ** -28
+
 GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 M1 = np.uint64(0xBF58476D1CE4E5B9)
 M2 = np.uint64(0x94D049BB133111EB)
@@ -208,15 +212,17 @@ def _mix_py(s: int) -> int:
 
 def seed_state(seed: int) -> np.ndarray:
     """The generators' state for a scene seed: [SplitMix64 state of the main stream (normals,
-    second acceptance tests, Lemire redraws), candidate counter c (0), key of
-    the candidate stream].  The main stream is seeded with a hash of the seed and a stream tag,
-    so that it differs from the numpy PCG64 one of the initial state; the key is a hash of that
-    state with another tag.  Candidate c uses the outputs 2c + 1 and 2c + 2 of the SplitMix64
-    stream started at the key (a counter-based draw: mix(key + k GOLDEN)), so the candidates
-    are known ahead of time (their memory can be prefetched) and depend on nothing else."""
+    second-stage uniforms, every redraw), trial counter (0), key of the trial stream,
+    candidate counter (0), key of the candidate stream].  The main stream is seeded with a
+    hash of the seed and a stream tag, so that it differs from the numpy PCG64 one of the
+    initial state; the keys are hashes of that state with other tags.  Trial t uses output
+    t + 1 of the SplitMix64 stream started at its key, mix(key + (t + 1) GOLDEN), and so does
+    candidate c of the other (counter-based draws): they are known ahead of time (their
+    memory can be prefetched) and depend on nothing else."""
     x = (int(seed) * 0x2545F4914F6CDD1D + 0xD5A61266F0C9392C) % (1 << 64)
-    key = _mix_py((x ^ 0x6A09E667F3BCC908) % (1 << 64))
-    return np.array([x, 0, key], dtype=np.uint64)
+    tkey = _mix_py((x ^ 0x6A09E667F3BCC908) % (1 << 64))
+    pkey = _mix_py((x ^ 0xBB67AE8584CAA73B) % (1 << 64))
+    return np.array([x, 0, tkey, 0, pkey], dtype=np.uint64)
 
 
 # ------------------------------------------------------------------------ variants --

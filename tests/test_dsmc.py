@@ -83,8 +83,9 @@ def test_quench_and_state_layout():
     assert s.positions.shape == (300, 3) and np.all((s.positions >= 0) & (s.positions < s.box))
     assert len(np.unique(s.positions, axis=0)) == 300
     # the packed record of velocities, spins and count: 64 bytes per particle in 3D (one of
-    # padding), then the float32 speed bounds
-    assert e.state_nbytes() == 300 * (64 + 4) + 8 * (3 + 6 + 6 + len(COUNTERS))
+    # padding), then the float32 speed bounds; rng (main stream, trial and candidate counters
+    # and keys), ints (with the sum of the bounds), reals, counters
+    assert e.state_nbytes() == 300 * (64 + 4) + 8 * (5 + 7 + 6 + len(COUNTERS))
 
 
 def test_random_numbers_uniform_indices_and_the_flux_weighted_normal():

@@ -42,7 +42,7 @@ __all__ = ["Engine", "aligned", "EngineError", "Status", "Snapshot", "COUNTERS",
            "StateMismatch", "state_arrays", "state_to_arrays", "state_from_arrays"]
 
 #: the version of the layout of :attr:`Engine.state`; a checkpoint of another is refused
-STATE_SCHEMA = 6  # 3: the counter sliding_collisions; 4: the fast engine's packed records (rec, ints, events); 5: its 4-ary event tree; 6: its collision counters in the int32 record, the previous particle in the cell in the event record
+STATE_SCHEMA = 7  # 3: the counter sliding_collisions; 4: the fast engine's packed records (rec, ints, events); 5: its 4-ary event tree; 6: its collision counters in the int32 record, the previous particle in the cell in the event record; 7: the DSMC state's trial and candidate streams and the exact sum of its speed bounds
 
 
 class Status(enum.IntEnum):
