@@ -343,24 +343,28 @@ def test_smooth_elastic_gas_stays_maxwellian():
         assert abs(a20(s)) < 5 * sd
 
 
-def hcs_a20(D, r, N, per_particle, skip):
+def hcs_a20(D, r, N, per_particle, skip, seeds=(1,)):
     """The time average of a20 in the homogeneous cooling state of a smooth gas, and its
     standard error from batch means (snapshots every 2 collisions per particle, batches of 10
-    snapshots, far longer than the relaxation time of a20 of about 1-2 collisions per particle)."""
-    e = started(scene(dim=D, N=N, r=r, beta=-1.0, equilibration=2.0))
-    vals = []
-    k = 0
-    while k < per_particle:
-        k += 2
-        e.advance(math.inf, k * N // 2)
-        if k > skip:
-            # the engine's stored velocities, 2^-EXP times the physical ones: the same a20,
-            # and no underflow where the gas has cooled beyond float64 (r <= 0.7 after 2000
-            # collisions per particle: the physical velocities of the snapshot are then 0)
-            vals.append(a20_of(e.state.v))
-    vals = np.array(vals)
-    batches = vals[: len(vals) // 10 * 10].reshape(-1, 10).mean(axis=1)
-    return vals.mean(), batches.std(ddof=1) / math.sqrt(len(batches))
+    snapshots, far longer than the relaxation time of a20 of about 1-2 collisions per
+    particle), over the runs of the given seeds (their batches pooled)."""
+    batches = []
+    for seed in seeds:
+        e = started(scene(dim=D, N=N, r=r, beta=-1.0, equilibration=2.0, seed=seed))
+        vals = []
+        k = 0
+        while k < per_particle:
+            k += 2
+            e.advance(math.inf, k * N // 2)
+            if k > skip:
+                # the engine's stored velocities, 2^-EXP times the physical ones: the same
+                # a20, and no underflow where the gas has cooled beyond float64 (r <= 0.7
+                # after 2000 collisions per particle: the physical velocities are then 0)
+                vals.append(a20_of(e.state.v))
+        vals = np.array(vals)
+        batches.append(vals[: len(vals) // 10 * 10].reshape(-1, 10).mean(axis=1))
+    batches = np.concatenate(batches)
+    return batches.mean(), batches.std(ddof=1) / math.sqrt(len(batches))
 
 
 # The accuracy of van Noije & Ernst's first Sonine a2 (Granular Matter 1, 57 (1998)) against
@@ -437,8 +441,12 @@ def test_validation_a20_precise(D, r):
 def test_validation_a20_bracketed(D, r):
     """Strong dissipation: the Sonine orders alternate, and DSMC's a20 lies between the second
     and the third order, more than 4 standard errors from each: the truncation error of either
-    is then at most |a2(3) - a2(2)| (8 to 29 % of a2 at r = 0.5 and 0.4)."""
-    mean, se = hcs_a20(D, r, N=20000, per_particle=2000, skip=20)
+    is then at most |a2(3) - a2(2)| (8 to 29 % of a2 at r = 0.5 and 0.4).  Four runs: in 3D at
+    r = 0.5 the third order is only about 4 standard errors of one run above DSMC's a20
+    (0.0012: eight runs of 2000 collisions per particle, seeds 1 to 4 with this loop and with
+    the single-majorant loop before it, gave 0.04746 on average, spread 0.00035), so one run
+    passes or fails by chance; four runs put it about 8 standard errors away."""
+    mean, se = hcs_a20(D, r, N=20000, per_particle=2000, skip=20, seeds=(1, 2, 3, 4))
     (_, second, third, _), _ = sonine_accuracy(D, r)
     print(f"D={D} r={r}: DSMC a20 = {mean:.5f} +- {se:.5f}; second {second:.5f}, third {third:.5f}")
     lo, hi = sorted((second, third))
