@@ -50,8 +50,8 @@ C_COLL = 0
 SAFETY = 1.0 + 2.0 ** -20
 PER_QUANTUM = 1.0 / QUANTUM
 #: the trials' and the candidates' memory is prefetched this many of them ahead
-TRIALS_AHEAD = np.uint64(8)
-PAIRS_AHEAD = np.uint64(4)
+TRIALS_AHEAD = np.uint64(16)
+PAIRS_AHEAD = np.uint64(8)
 #: the running product of uniforms is turned into a logarithm below this (no underflow)
 TINY = 2.0 ** -900
 
