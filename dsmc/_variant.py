@@ -169,6 +169,18 @@ def rate_unit(ints, lam0, N):
 
 
 @njit(inline="always", **_JIT)
+def counter_draw(key, c, ahead, n, sp, v):
+    """Output c + 1 of the SplitMix64 stream started at key (the draw of trial or candidate c),
+    with the memory of the one ``ahead`` steps on (the bound and the record of the particle of
+    its high 32 bits, by the fast path of Lemire's method) prefetched."""
+    za = mix(key + (c + ahead + np.uint64(1)) * GOLDEN)
+    ia = np.int64(((za >> S32) * n) >> S32)
+    prefetch(sp, ia)
+    prefetch(v, ia)
+    return mix(key + (c + np.uint64(1)) * GOLDEN)
+
+
+@njit(inline="always", **_JIT)
 def schedule(v, w, sp, count, rng, ints, reals, lam0, thr_n):
     """:func:`schedule_at` with the rate computed here (the engine's own call)."""
     lam = rate_unit(ints, lam0, v.shape[0]) * np.float64(ints[SSUM])
@@ -215,21 +227,13 @@ def schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n):
     while True:
         # i with probability S_i / sum S
         while True:
-            za = mix(tkey + (tc + TRIALS_AHEAD + np.uint64(1)) * GOLDEN)
-            ia = np.int64(((za >> S32) * n) >> S32)
-            prefetch(sp, ia)
-            prefetch(v, ia)
-            z = mix(tkey + (tc + np.uint64(1)) * GOLDEN)
+            z = counter_draw(tkey, tc, TRIALS_AHEAD, n, sp, v)
             tc += np.uint64(1)
             st, i = lemire_local(z >> S32, n, tn, st)
             if (np.float64(z & LOW32) + 0.5) * (2.0 ** -32) * smax < np.float64(sp[i]):
                 break
         # its partner j, uniform among the others, and the candidate's waiting-time uniform
-        zb = mix(pkey + (pc + PAIRS_AHEAD + np.uint64(1)) * GOLDEN)
-        jb = np.int64(((zb >> S32) * n) >> S32)
-        prefetch(sp, jb)
-        prefetch(v, jb)
-        z = mix(pkey + (pc + np.uint64(1)) * GOLDEN)
+        z = counter_draw(pkey, pc, PAIRS_AHEAD, n, sp, v)
         pc += np.uint64(1)
         st, j = lemire_local(z >> S32, n, tn, st)
         while j == i:
