@@ -80,7 +80,8 @@ def refresh(v, w, sp, ints, reals, full):
 def refresh_full(v, w, sp, ints, reals):
     """The exact rescaling by a power of two (x4 in |v|^2 per step) that brings max |v|^2 into
     [1/4, 4) (velocities, spins times 2^m, EXP minus m); then the reference velocity V = the
-    mean velocity, the stored speed bounds S_i >= |v_i - V| and their maximum.  Any fixed V gives a true
+    mean velocity, the stored speed bounds S_i >= |v_i - V|, their maximum SMAX and their exact
+    sum ints[SSUM] in quanta.  Any fixed V gives a true
     bound, |v_i - v_j| <= |v_i - V| + |v_j - V|; the mean keeps it tight when the gas has
     cooled so far that the centre-of-mass drift left by round-off is not small against the
     thermal speeds."""
@@ -157,15 +158,28 @@ def refresh_full(v, w, sp, ints, reals):
 @njit(inline="always", **_JIT)
 def speed_bound(s2):
     """The bound S >= sqrt(s2) stored for a particle with |v - V|^2 = s2, in quanta (see
-    SAFETY): S = quanta * QUANTUM, exact in float32."""
-    return np.int64(math.ceil(np.float64(np.float32(math.sqrt(s2) * SAFETY)) * PER_QUANTUM))
+    SAFETY): S = quanta * QUANTUM, exact in float32; one quantum at least for any s2 > 0 (a
+    speed below float32's range would round to 0), none only for a particle at rest at V."""
+    q = np.int64(math.ceil(np.float64(np.float32(math.sqrt(s2) * SAFETY)) * PER_QUANTUM))
+    return max(q, np.int64(s2 > 0.0))
 
 
 @njit(inline="always", **_JIT)
 def rate_unit(ints, lam0, N):
     """The candidates' total rate per quantum of the sum of the bounds, physical:
-    Lambda = rate_unit * ints[SSUM] (:func:`schedule_at`)."""
+    Lambda = rate_unit * ints[SSUM] (:func:`rate`)."""
     return (2.0 * lam0 / N) * math.ldexp(QUANTUM, ints[EXP])
+
+
+@njit(inline="always", **_JIT)
+def rate(ints, lam0, N, unit):
+    """Lambda = (2 lam0 / N) QUANTUM ints[SSUM] 2^EXP, the candidates' total rate (physical),
+    from unit = :func:`rate_unit`; where 2^EXP QUANTUM would be near the subnormal range (EXP
+    below -900) the power of two is applied last, so that Lambda keeps its digits down to the
+    end of float64's range (the same number: scaling by a power of two is exact)."""
+    if ints[EXP] > -900:
+        return unit * np.float64(ints[SSUM])
+    return math.ldexp((2.0 * lam0 / N) * QUANTUM * np.float64(ints[SSUM]), ints[EXP])
 
 
 @njit(inline="always", **_JIT)
@@ -183,7 +197,7 @@ def counter_draw(key, c, ahead, n, sp, v):
 @njit(inline="always", **_JIT)
 def schedule(v, w, sp, count, rng, ints, reals, lam0, thr_n):
     """:func:`schedule_at` with the rate computed here (the engine's own call)."""
-    lam = rate_unit(ints, lam0, v.shape[0]) * np.float64(ints[SSUM])
+    lam = rate(ints, lam0, v.shape[0], rate_unit(ints, lam0, v.shape[0]))
     schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n)
 
 
@@ -198,9 +212,9 @@ def schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n):
     gives {i, j} the probability (S_i + S_j) / ((N - 1) sum S); an accepted pair is put in
     a random order (a bit of the second stage's draw), so that each ordered pair has the
     probability |g_ij| / sum |g|.  Trial t is a function of its counter and key only (i from
-    the high, its uniform from the low 32 bits of output t of the trial stream), and so is
-    candidate c (j from the high, its waiting-time uniform from the low 32 bits of output c
-    of the candidate stream): their memory (S and the packed record) is prefetched
+    the high, its uniform from the low 32 bits of output t + 1 of the trial stream), and so is
+    candidate c (j from the high, its waiting-time uniform from the low 32 bits of output
+    c + 1 of the candidate stream: :func:`counter_draw`): their memory (S and the packed record) is prefetched
     TRIALS_AHEAD trials and PAIRS_AHEAD candidates before.  (A 32-bit uniform moves an
     acceptance probability by at most 2^-33 and cuts the Exp(1) tail at 22.9, where its
     probability is 1e-10: beyond any statistic.)  The waiting time to the accepted
@@ -282,7 +296,7 @@ def run(t_limit, max_coll, v, w, sp, count, rng, ints, reals, counters, coef, la
     # of the state, so chunks and resumes change nothing); a countdown, not a division per collision
     left = period - ints[NTOTAL] % period
     unit = rate_unit(ints, lam0, v.shape[0])
-    lam = unit * np.float64(ints[SSUM])
+    lam = rate(ints, lam0, v.shape[0], unit)
     while True:
         t = reals[PEND_T]
         if t == INF:
@@ -354,7 +368,7 @@ def run(t_limit, max_coll, v, w, sp, count, rng, ints, reals, counters, coef, la
                 ry = reals[VREF + 1]
                 rz = reals[VREF + 2]
                 unit = rate_unit(ints, lam0, v.shape[0])
-        lam = unit * np.float64(ints[SSUM])
+        lam = rate(ints, lam0, v.shape[0], unit)
         reals[TIME] = t
         ints[NCOLL] += 1
         ints[NTOTAL] += 1
@@ -369,7 +383,7 @@ def run(t_limit, max_coll, v, w, sp, count, rng, ints, reals, counters, coef, la
             ry = reals[VREF + 1]
             rz = reals[VREF + 2]
             unit = rate_unit(ints, lam0, v.shape[0])
-            lam = unit * np.float64(ints[SSUM])
+            lam = rate(ints, lam0, v.shape[0], unit)
         schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n)
         if ints[NCOLL] >= max_coll:
             return REACHED_COLLISIONS

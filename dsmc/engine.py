@@ -151,8 +151,8 @@ class DSMCState:
                           # counter and key
     ints: np.ndarray      # (7,) collisions since the quench, since the start, EXP, pending i, j,
                           # drift removals, sum of the speed bounds in quanta
-    reals: np.ndarray     # (6,) time of the last collision, of the pending one, max_i S_i,
-                          # V (3, zero-padded in 2D) the majorant's reference
+    reals: np.ndarray     # (6,) time of the last collision, of the pending one, SMAX >= max_i S_i,
+                          # V (3, zero-padded in 2D) the reference of the bounds
     counters: np.ndarray  # (len(COUNTERS),) int64
 
 
@@ -259,11 +259,11 @@ class DSMCEngine(Engine):
         """Lambda, the candidates' total rate now (physical): k (N - 1) sum_i S_i with
         k = 2 lam0 / (N (N - 1)), the sum being ints[SSUM] quanta (module docstring)."""
         s = self.state
-        return (2.0 * self.lam0 / self.N) * math.ldexp(K.QUANTUM, int(s.ints[EXP])) * float(s.ints[SSUM])
+        return math.ldexp((2.0 * self.lam0 / self.N) * K.QUANTUM * float(s.ints[SSUM]), int(s.ints[EXP]))
 
     def no_events_reason(self) -> str:
         """DSMC has no receding pairs: NO_EVENTS means that the candidates' rate Lambda
-        (lam0 u_max, physical) or the next collision's time left the float64 range, which a gas
+        (:meth:`candidate_rate`, physical) or the next collision's time left the float64 range, which a gas
         reaches only by cooling for hundreds of decades of T (t grows like T^(-1/2))."""
         s = self.state
         lam = self.candidate_rate()

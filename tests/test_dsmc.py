@@ -195,6 +195,30 @@ def test_each_ordered_pair_is_next_with_probability_proportional_to_its_relative
     assert abs(np.var(waits) * R * R - 1.0) < 5 * math.sqrt(8 / M)   # exponential: var = mean^2
 
 
+@pytest.mark.parametrize("dim,beta", [(3, 0.0), (2, -1.0)])
+def test_speed_bounds_are_whole_quanta_their_sum_is_exact_and_smax_bounds_them(dim, beta):
+    """Through a strong cooling (r = 0.4, 30000 collisions: the scale EXP moves by 41 binades
+    in 3D and 62 in 2D, with one and two drift boosts), every stored bound is a whole number of
+    quanta and at least |v_i - V|, ints[SSUM] is their exact sum and SMAX at least each of
+    them, checked every 150 collisions; the rate is then a positive finite number."""
+    N = 300
+    e = started(scene(dim=dim, N=N, r=0.4, beta=beta))
+    s = e.state
+    exp0 = int(s.ints[2])
+    for _ in range(200):
+        e.advance(math.inf, e.collisions + 150)
+        q = s.sp.astype(np.float64) / K.QUANTUM
+        assert np.all(q == np.floor(q)), "a bound is not a whole number of quanta"
+        assert int(s.ints[6]) == int(q.astype(np.int64).sum())
+        assert s.reals[2] >= s.sp.max()
+        V = s.reals[3:3 + dim]
+        speed = np.sqrt(np.sum((s.v - V) ** 2, axis=1))
+        assert np.all(s.sp.astype(np.float64) >= speed)
+    assert int(s.ints[2]) < exp0 - 20 and int(s.ints[5]) >= 1, "no strong cooling, no boost"
+    lam = e.candidate_rate()
+    assert 0.0 < lam < math.inf
+
+
 # ------------------------------------------------------------------ collision frequency --
 @pytest.mark.parametrize("dim,rho", [(2, 0.01), (2, 0.25), (3, 0.0021), (3, 0.25)])
 def test_collision_frequency_is_enskogs_for_elastic_smooth_gases(dim, rho):
@@ -377,17 +401,17 @@ def hcs_a20(D, r, N, per_particle, skip, seeds=(1,)):
 # the project's collision rule (its first order is van Noije & Ernst's closed form to 1e-12).
 # The error of order n is estimated by |a2(4) - a2(n)|, that of the fourth by its last
 # correction |a2(4) - a2(3)| (the third order's |a2(3) - a2(2)| understates the second order's
-# error by up to 2.5 times in 2D: DSMC said so).  At r = 0.9 van Noije & Ernst's a2 is off by
-# 10.7 % (2D) and 7.8 % (3D) of a2(4).
-# Measured (N = 20000, 2000 collisions per particle, 2026-12-21), DSMC - second, third and
-# fourth order, in standard errors:
-#   2D r = 0.9: -2.8, -1.4, -1.2; 0.8: -2.9, -0.4, +0.1; 0.7: -2.9, -1.7, -0.8; 0.6: +3.8, -3.0, +1.6
-#   3D r = 0.9: -0.2, +0.3, +0.4; 0.8: -0.9, 0.0, +0.2; 0.7: -0.7, -0.1, +0.2; 0.6: -0.1, -2.5, -1.2
-# DSMC - first order is 13-17 standard errors in 2D, 5-11 in 3D at r = 0.9, 0.8, 0.6 (15 and 8 at
-# 0.7).  Below, the orders alternate without settling (2D r = 0.4: a2 = 0.093, 0.126, 0.094 at
-# orders 2, 3, 4): at r = 0.5 (0.4) DSMC is +17 (+45) se above the second order and -11 (-30) se
-# below the third in 2D, +7 (+22) and -6 (-12) se in 3D, so the two bracket it
-# (test_validation_a20_bracketed).
+# error by up to 2.0 times in 2D for r >= 0.7: DSMC said so).  At r = 0.9 van Noije & Ernst's
+# a2 is off by 10.7 % (2D) and 7.8 % (3D) of a2(4).
+# Measured (N = 20000, 2000 collisions per particle, 2026-12-22; one run for r >= 0.6, four
+# pooled for r = 0.5 and 0.4), DSMC - second, third and fourth order, in standard errors:
+#   2D r = 0.9: -2.3, -1.1, -1.0; 0.8: -3.3, -1.3, -0.9; 0.7: -0.0, +1.1, +2.1; 0.6: +4.7, -2.4, +2.4
+#   3D r = 0.9: -0.2, +0.4, +0.4; 0.8: -2.1, -1.0, -0.9; 0.7: -2.1, -1.5, -1.1; 0.6: +2.2, -0.6, +1.0
+# DSMC - first order is 12-16 standard errors in 2D, 5-11 in 3D at r = 0.9 to 0.6.  Below, the
+# orders alternate without settling (2D r = 0.4: a2 = 0.093, 0.126, 0.094 at orders 2, 3, 4):
+# at r = 0.5 (0.4) DSMC is +38 (+82) se above the second order and -20 (-61) se below the
+# third in 2D, +18 (+44) and -7.7 (-21) se in 3D (of four runs; one run is only about 4 se
+# from the third order in 3D at r = 0.5), so the two bracket it (test_validation_a20_bracketed).
 def sonine_accuracy(D, r):
     """(a2 of orders 1, 2, 3, 4, and the estimated errors |a2(4) - a2(n)| of orders 1, 2, 3 and
     |a2(4) - a2(3)| of the fourth) of the smooth cooling state."""

@@ -162,8 +162,8 @@ def load_variant(text: str, template_module: str, tag: str):
 def prefetch(typingctx, arr, idx):
     """A hint to the processor to bring the cache line of arr[idx] (1D) or arr[idx, 0] (2D)
     into the cache (LLVM's llvm.prefetch, read, high locality): no effect on any value, only
-    on when memory is read.  The DSMC loop issues it for the candidates some steps ahead, the
-    fast engine for the cells of a scan and the tree path of an event at large N."""
+    on when memory is read.  The DSMC loop issues it for the trials and candidates some steps
+    ahead, the fast engine for the cells of a scan and the tree path of an event at large N."""
     if not isinstance(arr, types.Array) or not isinstance(idx, types.Integer):
         return None
     sig = types.void(arr, idx)
