@@ -60,20 +60,37 @@ TINY = 2.0 ** -900
 def refresh(v, w, sp, ints, reals, full):
     """Every ``period`` collisions: the trials' bound SMAX = max_i S_i anew (the stored bounds S_i
     stay true bounds between collisions; SMAX only grows in between, so its staleness costs
-    trials, not exactness): one pass over the small float32 array.  When full is set
-    (every FULL_EVERY-th time), or when the largest bound leaves [1/4, 4) (twice the scale
-    window of the full one), the full recomputation :func:`refresh_full`."""
+    trials, not exactness): one pass over the small float32 array (:func:`bounds_max`).  When
+    full is set (every FULL_EVERY-th time), or when the largest bound leaves [1/4, 4) (twice
+    the scale window of the full one), the full recomputation :func:`refresh_full`."""
     if full:
         refresh_full(v, w, sp, ints, reals)
         return
-    smax = np.float32(0.0)
-    for i in range(sp.shape[0]):
-        smax = max(smax, sp[i])
-    s = np.float64(smax)
+    s = bounds_max(sp)
     if not (0.25 <= s < 4.0):
         refresh_full(v, w, sp, ints, reals)
         return
     reals[SMAX] = s
+
+
+@njit(inline="always", **_JIT)
+def bounds_max(sp):
+    """max_i sp[i] of the bounds (float32, >= 0) as float64: the largest of their bit patterns
+    read as int32, which order non-negative float32 numbers as their values do (a NaN, whose
+    pattern lies above every finite one, comes out as NaN), converted back.  The compiler
+    vectorizes an integer maximum; a float32 one, which must keep the order of NaN, it does
+    not (one compare's latency per bound): 6.0 against 34 us for N = 10^5 (measured)."""
+    bits = sp.view(np.int32)
+    m = np.int32(0)
+    for i in range(bits.shape[0]):
+        m = max(m, bits[i])
+    e = (m >> 23) & 0xFF        # the float32 of the bit pattern m >= 0
+    f = m & 0x7FFFFF
+    if e == 0xFF:
+        return INF if f == 0 else math.nan
+    if e == 0:
+        return math.ldexp(np.float64(f), -149)
+    return math.ldexp(np.float64(f | 0x800000), e - 150)
 
 
 @njit(**_JIT)

@@ -231,6 +231,7 @@ class Kernels(NamedTuple):
     run: object
     refresh: object
     schedule: object
+    bounds_max: object
 
 
 _CACHE: dict = {}
@@ -252,6 +253,7 @@ def build(D: int, rotation: bool, law: str = "constant_restitution") -> Kernels:
         return _CACHE[key]
     mod = load_variant(variant_source(*key), __name__.rpartition(".")[0] + "._variant",
                        f"dsmc_{D}{int(rotation)}_{law}")
-    kern = Kernels(run=mod.run, refresh=mod.refresh_full, schedule=mod.schedule)
+    kern = Kernels(run=mod.run, refresh=mod.refresh_full, schedule=mod.schedule,
+                   bounds_max=mod.bounds_max)
     _CACHE[key] = kern
     return kern

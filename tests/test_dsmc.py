@@ -219,6 +219,23 @@ def test_speed_bounds_are_whole_quanta_their_sum_is_exact_and_smax_bounds_them(d
     assert 0.0 < lam < math.inf
 
 
+def test_bounds_max_is_the_largest_bound_exactly():
+    """The majorant pass (the largest float32 bit pattern read as int32, converted back) gives
+    the float32 maximum exactly: normal and subnormal numbers, zeros, infinity; NaN as NaN."""
+    bmax = K.build(3, True).bounds_max
+    rng = np.random.default_rng(5)
+    for scale in (1.0, 2.0 ** -28, 2.0 ** -140, 2.0 ** 100):
+        for n in (1, 7, 8, 9, 1000):
+            sp = (rng.random(n) * scale).astype(np.float32)
+            assert bmax(sp) == float(sp.max())
+    assert bmax(np.zeros(5, np.float32)) == 0.0
+    tiny = np.full(3, np.float32(1e-45))            # the smallest subnormal, 2^-149
+    assert bmax(tiny) == 2.0 ** -149
+    assert bmax(np.array([1.0, np.inf, 2.0], np.float32)) == math.inf
+    assert bmax(np.array([np.float32(3.999999761581421)], np.float32)) == float(np.float32(3.999999761581421))
+    assert math.isnan(bmax(np.array([1.0, np.nan, 2.0], np.float32)))
+
+
 # ------------------------------------------------------------------ collision frequency --
 @pytest.mark.parametrize("dim,rho", [(2, 0.01), (2, 0.25), (3, 0.0021), (3, 0.25)])
 def test_collision_frequency_is_enskogs_for_elastic_smooth_gases(dim, rho):
