@@ -31,7 +31,7 @@ the largest bound is above the others (about 3 trials per candidate, each readin
 about 1.5 candidates per collision read the velocities.  After each collision S_i, S_j,
 their sum and SMAX follow the new speeds at once (a collision can increase one speed);
 every ``period`` collisions SMAX = max_i S_i is taken anew from the stored bounds (it only
-grows in between, which costs trials, not exactness), and every 16th time (or when SMAX
+grows in between, which costs trials, not exactness), and every 256th time (or when SMAX
 leaves [1/4, 4)) everything (scale, reference velocity, every bound and their sum) is
 recomputed exactly.  The trials and the candidates are drawn from two counter-based streams
 (trial t from output t + 1 of a SplitMix64 stream with its own key: i from its high, the
@@ -184,7 +184,7 @@ class DSMCEngine(Engine):
         self.lam0 = N * self.G * math.sqrt(math.pi) * mean_flux_factor(D) / 4.0
         #: the majorant max_i S_i is recomputed every this many collisions since the start (a
         #: quarter of a collision per particle: one pass over the float32 bounds), everything
-        #: (scale, drift, every bound) every K.FULL_EVERY = 16 times that (four per particle)
+        #: (scale, drift, every bound) every K.FULL_EVERY = 256 times that (32 per particle)
         self.period = max(1, N // 8)
         self.thr_n = K.lemire_threshold(N)
         self._positions = None

@@ -60,8 +60,12 @@ for _name, _n in LAW_NCOEF.items():
                            f"not {_n}; extend dsmc/_variant.py run")
 
 #: the loop takes the majorant anew every ``period`` collisions and recomputes everything (scale,
-#: reference velocity, every speed bound) every FULL_EVERY-th time
-FULL_EVERY = 16
+#: reference velocity, every speed bound) every FULL_EVERY-th time, and whenever the majorant
+#: leaves its window.  The stored bounds follow every collision, so the periodic recomputation
+#: only re-centres the reference velocity on the round-off drift of the centre of mass; 256
+#: (every 32 collisions per particle) instead of 16: 1.04 of the rate at N = 10^5, 1.09 at 10^6
+#: (paired, measured)
+FULL_EVERY = 256
 
 #: the unit of the speed bounds (in the scaled unit of the velocities): every bound is a whole
 #: number of quanta, so that their sum is an exact integer (the variants' speed_bound)
