@@ -20,8 +20,8 @@ from numba import njit
 
 from roughgas.dsmc.kernels import (COLLISION_FUNCTIONS, C_SLIDING, FULL_EVERY, INF, LAW_COUNTS, LAW_NCOEF,
                                    NO_EVENTS, QUANTUM, REACHED_COLLISIONS, REACHED_TIME, _JIT, GOLDEN,
-                                   LOW32, S32, lemire_local, mix, normal_2d, normal_3d, prefetch,
-                                   splitmix, to_mid)
+                                   LOW32, PAIRS_AHEAD, S32, TRIALS_AHEAD, lemire_local, mix, normal_2d,
+                                   normal_3d, prefetch, splitmix, to_mid)
 
 THREE_D = False  # @flag dimension == 3
 ROT = False  # @flag rotation
@@ -49,9 +49,13 @@ C_COLL = 0
 #: trials, not exactness.
 SAFETY = 1.0 + 2.0 ** -20
 PER_QUANTUM = 1.0 / QUANTUM
-#: the trials' and the candidates' memory is prefetched this many of them ahead
-TRIALS_AHEAD = np.uint64(16)
-PAIRS_AHEAD = np.uint64(8)
+#: the trials' and the candidates' memory is prefetched TRIALS_AHEAD and PAIRS_AHEAD (kernels)
+#: of them ahead; their draws, computed then, wait in a ring of as many slots each
+#: (:func:`ring_draw`): slots [0, TRIALS_AHEAD) of the engine's scratch array ``ring`` for
+#: the trials, the next PAIRS_AHEAD for the candidates
+T_MASK = TRIALS_AHEAD - np.uint64(1)
+P_MASK = PAIRS_AHEAD - np.uint64(1)
+P_BASE = TRIALS_AHEAD
 #: the running product of uniforms is turned into a logarithm below this (no underflow)
 TINY = 2.0 ** -900
 
@@ -200,26 +204,48 @@ def rate(ints, lam0, N, unit):
 
 
 @njit(inline="always", **_JIT)
-def counter_draw(key, c, ahead, n, sp, v):
+def ring_draw(ring, slot, key, c, ahead, n, sp, v):
     """Output c + 1 of the SplitMix64 stream started at key (the draw of trial or candidate c),
-    with the memory of the one ``ahead`` steps on (the bound and the record of the particle of
-    its high 32 bits, by the fast path of Lemire's method) prefetched."""
+    taken from ring[slot], where it was put ``ahead`` draws before; in its place the draw of
+    c + ahead, with the memory of its particle (the bound and the record of the particle of its
+    high 32 bits, by the fast path of Lemire's method) prefetched.  Each draw is computed once
+    (computing it twice, for the prefetch and for the use, cost 1/1.07 of the rate in 3D and
+    1/1.10 in 2D for the trials, 1/1.03 to 1/1.06 for the candidates at N = 10^5 and 10^6:
+    measured, paired, the same collisions)."""
+    z = ring[slot]
     za = mix(key + (c + ahead + np.uint64(1)) * GOLDEN)
+    ring[slot] = za
     ia = np.int64(((za >> S32) * n) >> S32)
     prefetch(sp, ia)
     prefetch(v, ia)
-    return mix(key + (c + np.uint64(1)) * GOLDEN)
+    return z
 
 
 @njit(inline="always", **_JIT)
-def schedule(v, w, sp, count, rng, ints, reals, lam0, thr_n):
+def fill_ring(rng, ring):
+    """The draws of the next TRIALS_AHEAD trials and PAIRS_AHEAD candidates from the counters of
+    the state, trial t in slot t mod TRIALS_AHEAD, candidate c in P_BASE + c mod PAIRS_AHEAD
+    (at the start of each call: the ring is scratch, not state)."""
+    tc = rng[RNG_TRIAL]
+    for k in range(TRIALS_AHEAD):
+        c = tc + np.uint64(k)
+        ring[c & T_MASK] = mix(rng[RNG_TKEY] + (c + np.uint64(1)) * GOLDEN)
+    pc = rng[RNG_PAIR]
+    for k in range(PAIRS_AHEAD):
+        c = pc + np.uint64(k)
+        ring[P_BASE + (c & P_MASK)] = mix(rng[RNG_PKEY] + (c + np.uint64(1)) * GOLDEN)
+
+
+@njit(inline="always", **_JIT)
+def schedule(v, w, sp, count, rng, ints, reals, lam0, thr_n, ring):
     """:func:`schedule_at` with the rate computed here (the engine's own call)."""
     lam = rate(ints, lam0, v.shape[0], rate_unit(ints, lam0, v.shape[0]))
-    schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n)
+    fill_ring(rng, ring)
+    schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n, ring)
 
 
 @njit(inline="always", **_JIT)
-def schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n):
+def schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n, ring):
     """The next accepted candidate after the collision at reals[TIME].  Candidate pairs
     {i, j} come at the rate k (S_i + S_j) each (k = 2 lam0 / (N (N - 1))), in all
     Lambda = k (N - 1) sum_i S_i = lam, and are accepted with probability |g| / (S_i + S_j)
@@ -231,7 +257,7 @@ def schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n):
     probability |g_ij| / sum |g|.  Trial t is a function of its counter and key only (i from
     the high, its uniform from the low 32 bits of output t + 1 of the trial stream), and so is
     candidate c (j from the high, its waiting-time uniform from the low 32 bits of output
-    c + 1 of the candidate stream: :func:`counter_draw`): their memory (S and the packed record) is prefetched
+    c + 1 of the candidate stream: :func:`ring_draw`): their memory (S and the packed record) is prefetched
     TRIALS_AHEAD trials and PAIRS_AHEAD candidates before.  (A 32-bit uniform moves an
     acceptance probability by at most 2^-33 and cuts the Exp(1) tail at 22.9, where its
     probability is 1e-10: beyond any statistic.)  The waiting time to the accepted
@@ -258,13 +284,13 @@ def schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n):
     while True:
         # i with probability S_i / sum S
         while True:
-            z = counter_draw(tkey, tc, TRIALS_AHEAD, n, sp, v)
+            z = ring_draw(ring, tc & T_MASK, tkey, tc, TRIALS_AHEAD, n, sp, v)
             tc += np.uint64(1)
             st, i = lemire_local(z >> S32, n, tn, st)
             if (np.float64(z & LOW32) + 0.5) * (2.0 ** -32) * smax < np.float64(sp[i]):
                 break
         # its partner j, uniform among the others, and the candidate's waiting-time uniform
-        z = counter_draw(pkey, pc, PAIRS_AHEAD, n, sp, v)
+        z = ring_draw(ring, P_BASE + (pc & P_MASK), pkey, pc, PAIRS_AHEAD, n, sp, v)
         pc += np.uint64(1)
         st, j = lemire_local(z >> S32, n, tn, st)
         while j == i:
@@ -298,7 +324,7 @@ def schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n):
 
 @njit(**_JIT)
 def run(t_limit, max_coll, v, w, sp, count, rng, ints, reals, counters, coef, lam0, period,
-        thr_n):
+        thr_n, ring):
     """Carry out the pending collisions with time < t_limit until ints[NCOLL] reaches
     max_coll; returns the status of the engine interface."""
     cn = coef[0]
@@ -314,6 +340,7 @@ def run(t_limit, max_coll, v, w, sp, count, rng, ints, reals, counters, coef, la
     left = period - ints[NTOTAL] % period
     unit = rate_unit(ints, lam0, v.shape[0])
     lam = rate(ints, lam0, v.shape[0], unit)
+    fill_ring(rng, ring)
     while True:
         t = reals[PEND_T]
         if t == INF:
@@ -401,6 +428,6 @@ def run(t_limit, max_coll, v, w, sp, count, rng, ints, reals, counters, coef, la
             rz = reals[VREF + 2]
             unit = rate_unit(ints, lam0, v.shape[0])
             lam = rate(ints, lam0, v.shape[0], unit)
-        schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n)
+        schedule_at(v, w, sp, count, rng, ints, reals, lam, thr_n, ring)
         if ints[NCOLL] >= max_coll:
             return REACHED_COLLISIONS

@@ -187,6 +187,9 @@ class DSMCEngine(Engine):
         #: (scale, drift, every bound) every K.FULL_EVERY = 256 times that (32 per particle)
         self.period = max(1, N // 8)
         self.thr_n = K.lemire_threshold(N)
+        #: scratch for the loop: the draws of the next trials and candidates, filled from the
+        #: state's counters at the start of each call (so not part of the state)
+        self._ring = np.zeros(K.RING_SLOTS, np.uint64)
         self._positions = None
 
     def variant(self) -> dict:
@@ -241,7 +244,8 @@ class DSMCEngine(Engine):
     def _run(self, t_limit, max_coll, coef) -> int:
         s = self.state
         return self.kern.run(float(t_limit), int(max_coll), s.v, s.w, s.sp, s.count, s.rng, s.ints,
-                             s.reals, s.counters, coef, self.lam0, self.period, self.thr_n)
+                             s.reals, s.counters, coef, self.lam0, self.period, self.thr_n,
+                             self._ring)
 
     def _begin(self):
         """Exact majorant and scale, then the first pending collision after reals[TIME]."""
@@ -253,7 +257,8 @@ class DSMCEngine(Engine):
         """The pending collision: the next accepted candidate after reals[TIME] (draws random
         numbers; changes no velocity)."""
         s = self.state
-        self.kern.schedule(s.v, s.w, s.sp, s.count, s.rng, s.ints, s.reals, self.lam0, self.thr_n)
+        self.kern.schedule(s.v, s.w, s.sp, s.count, s.rng, s.ints, s.reals, self.lam0, self.thr_n,
+                           self._ring)
 
     def candidate_rate(self) -> float:
         """Lambda, the candidates' total rate now (physical): k (N - 1) sum_i S_i with

@@ -67,6 +67,14 @@ for _name, _n in LAW_NCOEF.items():
 #: (paired, measured)
 FULL_EVERY = 256
 
+#: the loop prefetches the memory of the trials this many of them ahead, and of the candidates
+#: (measured: 16 and 8 against 8 and 4, paired, the same collisions: 1.006 at N = 10^5, 1.076 at
+#: 10^6, 1.072 at 10^7; 32 and 16: 1.073 at 10^6 before the draws' ring, 0.993 at 10^5 after);
+#: the scratch array ``ring`` the engine passes holds their draws (RING_SLOTS of them)
+TRIALS_AHEAD = np.uint64(16)
+PAIRS_AHEAD = np.uint64(8)
+RING_SLOTS = int(TRIALS_AHEAD + PAIRS_AHEAD)
+
 #: the unit of the speed bounds (in the scaled unit of the velocities): every bound is a whole
 #: number of quanta, so that their sum is an exact integer (the variants' speed_bound)
 QUANTUM = 2.0 ** -28
