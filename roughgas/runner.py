@@ -392,10 +392,11 @@ class Runner:
         self._interrupt = True
         if self._in_loop:
             return  # answered at the next chunk boundary, with a checkpoint
-        # while starting (compiling, equilibrating): at once.  Inside a ctypes callback of the
-        # compiler (llvmlite) an exception would be swallowed and printed as "Exception
-        # ignored": there the signal is sent again a moment later instead.
-        if frame is not None and "llvmlite" in frame.f_code.co_filename:
+        # while starting (compiling, equilibrating): at once.  Where an exception would be
+        # swallowed and printed as "Exception ignored" -- inside a ctypes callback of the
+        # compiler (llvmlite), or a __del__ (llvmlite's, freeing compiled code, which calls
+        # back into numba) -- the signal is sent again a moment later instead.
+        if _would_be_swallowed(frame):
             self._cancel_resend()           # at most one pending
             self._resend = threading.Timer(0.1, os.kill, (os.getpid(), signal.SIGINT))
             self._resend.daemon = True
@@ -445,6 +446,19 @@ def run(scene: Scene, engine: str | Engine = "fast", out_dir: str | Path | None 
     (:mod:`roughgas.snapshots`)."""
     return Runner(scene, out_dir, progress=progress, checkpoint_every=checkpoint_every,
                   engine=engine, distributions=distributions, snapshots=snapshots).run()
+
+
+def _would_be_swallowed(frame) -> bool:
+    """Whether an exception raised from a signal handler at ``frame`` would be swallowed (and
+    printed as "Exception ignored in ..."): some frame of the stack is llvmlite's (its ctypes
+    callbacks) or a ``__del__`` (a Ctrl-C on 2026-12-22 arrived in numba code called from
+    llvmlite's ObjectRef.__del__, three frames below it)."""
+    f = frame
+    while f is not None:
+        if "llvmlite" in f.f_code.co_filename or f.f_code.co_name == "__del__":
+            return True
+        f = f.f_back
+    return False
 
 
 def _main_thread() -> bool:

@@ -306,6 +306,29 @@ def test_an_unreachable_temperature_stop_is_warned_once(tmp_path, capsys):
 
 
 # ---- Ctrl-C stops the whole job ---------------------------------------------------------------
+def test_a_ctrl_c_where_python_would_swallow_it_is_sent_again():
+    """Where an exception from the Ctrl-C handler would be swallowed and printed as "Exception
+    ignored" (in a __del__, as llvmlite's freeing of compiled code, and in whatever it calls;
+    in llvmlite's callbacks), the runner sends the signal again instead of raising."""
+    from roughgas.runner import _would_be_swallowed
+    seen = {}
+
+    def deep(depth):
+        if depth:
+            return deep(depth - 1)
+        return _would_be_swallowed(sys._getframe())
+
+    class Probe:
+        def __del__(self):
+            seen["in __del__"] = _would_be_swallowed(sys._getframe())
+            seen["three calls below it"] = deep(3)
+
+    Probe()  # freed at once
+    assert seen == {"in __del__": True, "three calls below it": True}
+    assert not _would_be_swallowed(sys._getframe())
+    assert not deep(3)
+
+
 def test_ctrl_c_stops_an_ensemble_and_the_same_command_finishes_it(tmp_path):
     out = tmp_path / "ens"
     cmd = [sys.executable, "-m", "roughgas", "run", "--seeds", "1-6", "--jobs", "2", "--out", str(out),
