@@ -218,6 +218,7 @@ def main(args) -> int:
         # a wrong option, or a case larger than the memory available, fails here, in one
         # line, before any process starts
         check(case_scene(*case), case[0], what=f"the case N = {case[2]}")
+    done = []
     for case in cases:
         runs = [run_case(*case) for _ in range(args.repeat)]
         best = dict(runs[0])
@@ -247,7 +248,28 @@ def main(args) -> int:
                       if math.isfinite(best["seconds_per_sample"]) else "")
             print(f"# {case[0]} {case[1]}D N={case[2]} rho={case[3]}{extra}: "
                   f"{best['collisions_per_second']:.3g} collisions/s{spread}{sample}", file=sys.stderr)
+        done.append((case, best))
+    line = cost_comparison(done)
+    if line and not args.json:
+        print(line, file=sys.stderr)
     return 0
+
+
+def cost_comparison(done) -> str | None:
+    """The DSMC cases' cost per collision against the event-driven one of the same run (the
+    fast engine on the same gas, ``DSMC_CASES``), as a line for stderr; None without both.
+    ``done``: (case, result) pairs; a fast case's rate is its median piece where it has one."""
+    def ns(best):
+        rate = best.get("collisions_per_second_chunk_median", best["collisions_per_second"])
+        return 1e9 / rate
+    ed = [(c, b) for c, b in done if c[0] == "fast"]
+    ds = [(c, b) for c, b in done if c[0] == "dsmc" and c[9] is None]
+    if not ed or not ds:
+        return None
+    c_ed, b_ed = ed[0]
+    parts = [f"N = {c[2]:,}: {ns(b):.0f} ns ({ns(b_ed) / ns(b):.0f} times cheaper)" for c, b in ds]
+    return (f"# cost per collision, DSMC against the event-driven engine of this run (fast, "
+            f"N = {c_ed[2]}, the same gas: {ns(b_ed):.0f} ns): " + "; ".join(parts))
 
 
 # ---- --scaling: the cost per collision and the bytes per particle against N ----------------------

@@ -87,6 +87,23 @@ def test_bench_prints_one_json_line_per_case_with_the_contract_keys():
     assert set(row) == set(JSON_KEYS) | {"contact_time", "observables"}
 
 
+def test_the_dsmc_bench_compares_its_cost_per_collision_with_the_event_driven_engines():
+    """`roughgas bench --engine dsmc` ends with the cost per collision of each DSMC case (without
+    friction) against the fast engine's on the same gas in the same run (its median piece)."""
+    from roughgas.bench import DSMC_CASES, cost_comparison, full_case
+    cases = [full_case(c) for c in DSMC_CASES]
+    assert sum(c[0] == "fast" for c in cases) == 1
+    rates = {100_000: 5e6, 1_000_000: 4e6, 10_000_000: 2.5e6, 97556: 2e5}
+    done = [(c, {"collisions_per_second": rates[c[2]] / (2 if c[0] == "fast" else 1),
+                 **({"collisions_per_second_chunk_median": rates[c[2]]} if c[0] == "fast" else {})})
+            for c in cases]
+    line = cost_comparison(done)
+    assert line.startswith("# cost per collision") and "5000 ns" in line
+    assert "N = 100,000: 200 ns (25 times cheaper)" in line
+    assert "N = 1,000,000: 250 ns (20 times cheaper)" in line and "N = 10,000,000: 400 ns (12 times" in line
+    assert cost_comparison([d for d in done if d[0][0] == "dsmc"]) is None
+
+
 def test_bench_refuses_a_wrong_option_in_one_line():
     p = subprocess.run([sys.executable, "-m", "roughgas", "bench", "--dim", "2", "--particles",
                         "300", "--observables", "nonsense"], capture_output=True, text=True,
