@@ -18,7 +18,8 @@ interface of :mod:`roughgas.core.engine`):
    stop if it lies beyond ``stop.time``; carry it out; stop on ``stop.collisions_per_particle``
    (after the collision) or ``stop.temperature`` (at a sample);
 4. re-predict: the two particles against all, every particle whose predicted partner was one of
-   them against all, and every other particle against the two.
+   them against all (all these at once, :meth:`ReferenceEngine._rows`), and every other
+   particle against the two.
 
 Delayed update (App. B): a particle's stored position is valid at its own clock, the time of
 its last collision; positions and clocks change only in collisions.  Contact times come from
@@ -122,45 +123,67 @@ class ReferenceEngine(Engine):
                      counters=np.zeros(len(COUNTERS), dtype=np.int64))
 
     # ---- prediction ---------------------------------------------------------------------------
-    def _row(self, s: State, i: int):
-        """Earliest event of particle i against every other particle: (times, is_contact)."""
+    #: particles predicted against all in one numpy pass: at most 64, and at most 2^16 / N so
+    #: that its arrays (rows times N times D numbers) stay small.  For a few hundred particles
+    #: numpy's per-call overhead, not the arithmetic, is what one row at a time costs: the
+    #: 3D dilute cross-check (N = 400) took 147 s one row at a time, 63 s in passes (measured)
+    ROWS_AT_ONCE = 64
+    ELEMENTS_AT_ONCE = 2 ** 16
+
+    def _rows(self, s: State, ks):
+        """Earliest event of each particle k in ks against every other particle, all at once:
+        (times, is_contact), each of shape (len(ks), N); row r is that of particle ks[r] (the
+        same numbers, bit for bit, as one row at a time: every element is computed by the same
+        operations)."""
+        ks = np.asarray(ks, dtype=np.int64)
         pos_now = s.pos + s.vel * (s.time - s.clock)[:, None]
-        shift = physics.image_shifts(pos_now[i] - pos_now, self.L)
-        skip = (s.partner == i) & (s.partner[i] == np.arange(self.N))
-        t, dv2 = physics.contact_times(s.pos[i], s.vel[i], np.full(self.N, s.clock[i]), s.pos,
-                                       s.vel, s.clock, shift, skip)
+        shift = physics.image_shifts(pos_now[ks, None, :] - pos_now, self.L)
+        skip = (s.partner == ks[:, None]) & (s.partner[ks, None] == np.arange(self.N))
+        t, dv2 = physics.contact_times(s.pos[ks, None, :], s.vel[ks, None, :], s.clock[ks, None],
+                                       s.pos, s.vel, s.clock, shift, skip)
         with np.errstate(divide="ignore"):
             horizon = s.time + (0.5 * self.L - 1.0) / np.sqrt(dv2)
         contact = t <= horizon
         t = np.where(contact, t, horizon)
-        t[i] = INF
-        contact[i] = False
+        own = np.arange(len(ks))
+        t[own, ks] = INF
+        contact[own, ks] = False
         return t, contact
 
     def _set_row(self, s: State, i, t, contact):
         j = int(np.argmin(t))  # ties: the lowest partner index
         s.next_time[i], s.next_partner[i], s.next_contact[i] = t[j], j, contact[j]
 
+    def _predict(self, s: State, ks):
+        """Every particle of ks against all, into the event table, in passes of
+        ROWS_AT_ONCE (fewer for large N); returns {k: (times, is_contact)}."""
+        rows = {}
+        at_once = max(1, min(self.ROWS_AT_ONCE, self.ELEMENTS_AT_ONCE // self.N))
+        for start in range(0, len(ks), at_once):
+            block = ks[start:start + at_once]
+            t, c = self._rows(s, block)
+            for r, k in enumerate(block):
+                rows[k] = (t[r], c[r])
+                self._set_row(s, k, t[r], c[r])
+        return rows
+
     def _predict_all(self, s: State):
         s.next_time[:] = INF
         s.next_partner[:] = -1
         s.next_contact[:] = False
-        for i in range(self.N):
-            self._set_row(s, i, *self._row(s, i))
+        self._predict(s, list(range(self.N)))
 
     def _repredict_after(self, s: State, i: int, j: int):
-        rows = {i: self._row(s, i), j: self._row(s, j)}
+        """After the event of i and j (a collision, or their horizon): the two, and every
+        particle whose predicted partner was one of them, against all; then every other
+        particle against the two (pair times are symmetric bit for bit)."""
         stale = np.flatnonzero((s.next_partner == i) | (s.next_partner == j))
-        for k in stale:
-            if k not in rows:
-                rows[int(k)] = self._row(s, int(k))
-        for k, (t, c) in rows.items():
-            self._set_row(s, k, t, c)
-        # every other particle against i and j (pair times are symmetric bit for bit)
+        ks = [i, j] + [int(k) for k in stale if k != i and k != j]
+        rows = self._predict(s, ks)
         for m in (i, j):
             t, c = rows[m]
             better = (t < s.next_time) | ((t == s.next_time) & (m < s.next_partner))
-            better[list(rows)] = False
+            better[ks] = False
             s.next_time[better] = t[better]
             s.next_partner[better] = m
             s.next_contact[better] = c[better]

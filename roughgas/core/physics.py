@@ -332,20 +332,26 @@ def image_shift(d, L):
 # perform, element by element, exactly the operations of contact_time_2d/3d and image_shift;
 # tests/test_collision.py checks that they agree bit for bit with the scalar kernels.
 def contact_times(pos_i, vel_i, t_i, pos, vel, clock, shift, skip_contact):
-    """Vectorized contact_time_2d/3d of particle i against the rows of (pos, vel, clock)."""
+    """Vectorized contact_time_2d/3d of particle i against the rows of (pos, vel, clock).
+
+    The arguments broadcast against each other over leading axes (the last axis of the
+    positions and velocities is the component): one particle against all, as (D,), (N,) and
+    (N, D) arrays, or K particles against all at once, as (K, 1, D) and (K, 1) against (N, D)
+    and (N,), which gives (K, N) times.  Each element is the same sequence of operations either
+    way, so the result is the same bit for bit."""
     import numpy as np
 
     tr = np.maximum(t_i, clock)
-    d = (pos_i + vel_i * (tr - t_i)[:, None]) - (pos + vel * (tr - clock)[:, None]) + shift
+    d = (pos_i + vel_i * (tr - t_i)[..., None]) - (pos + vel * (tr - clock)[..., None]) + shift
     dv = vel_i - vel
-    D = pos.shape[1]
-    b = d[:, 0] * dv[:, 0] + d[:, 1] * dv[:, 1]
-    c = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
-    dv2 = dv[:, 0] * dv[:, 0] + dv[:, 1] * dv[:, 1]
+    D = d.shape[-1]
+    b = d[..., 0] * dv[..., 0] + d[..., 1] * dv[..., 1]
+    c = d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1]
+    dv2 = dv[..., 0] * dv[..., 0] + dv[..., 1] * dv[..., 1]
     if D == 3:
-        b = b + d[:, 2] * dv[:, 2]
-        c = c + d[:, 2] * d[:, 2]
-        dv2 = dv2 + dv[:, 2] * dv[:, 2]
+        b = b + d[..., 2] * dv[..., 2]
+        c = c + d[..., 2] * d[..., 2]
+        dv2 = dv2 + dv[..., 2] * dv[..., 2]
     c = c - 1.0
     disc = b * b - dv2 * c
     with np.errstate(invalid="ignore", divide="ignore"):
