@@ -123,12 +123,13 @@ class ReferenceEngine(Engine):
                      counters=np.zeros(len(COUNTERS), dtype=np.int64))
 
     # ---- prediction ---------------------------------------------------------------------------
-    #: particles predicted against all in one numpy pass: at most 64, and at most 2^16 / N so
-    #: that its arrays (rows times N times D numbers) stay small.  For a few hundred particles
-    #: numpy's per-call overhead, not the arithmetic, is what one row at a time costs: the
-    #: 3D dilute cross-check (N = 400) took 147 s one row at a time, 63 s in passes (measured)
+    #: particles predicted against all in one numpy pass: at most 64, and at most 2^13 / N so
+    #: that its arrays (rows times N times D numbers) stay in the L2 cache.  For a few hundred
+    #: particles numpy's per-call overhead, not the arithmetic, is what one row at a time
+    #: costs: the 3D dilute cross-check (N = 400) took 147 s one row at a time, 52.5 s in
+    #: passes of at most 2^16 elements and 45.7 s of 2^13 (measured on one machine)
     ROWS_AT_ONCE = 64
-    ELEMENTS_AT_ONCE = 2 ** 16
+    ELEMENTS_AT_ONCE = 2 ** 13
 
     def _rows(self, s: State, ks):
         """Earliest event of each particle k in ks against every other particle, all at once:
