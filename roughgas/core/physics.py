@@ -328,7 +328,7 @@ def image_shift(d, L):
 
 
 # --------------------------------------------------------- numpy mirrors of the kernels --
-# The reference engine predicts one particle against all others at once.  These functions
+# The reference engine predicts particles against all others at once.  These functions
 # perform, element by element, exactly the operations of contact_time_2d/3d and image_shift;
 # tests/test_collision.py checks that they agree bit for bit with the scalar kernels.
 def contact_times(pos_i, vel_i, t_i, pos, vel, clock, shift, skip_contact):
