@@ -101,6 +101,10 @@ def _seconds_per_sample(e, sc, repeat=21):
     return statistics.median(ts)
 
 
+#: the position of friction (None: the paper's model) in a full case tuple
+FRICTION = 9
+
+
 def full_case(case) -> tuple:
     """A case tuple with every entry: friction (None, the paper's model) may be left out."""
     return tuple(case) + (None,) * (10 - len(case))
@@ -243,7 +247,7 @@ def main(args) -> int:
             extra = "".join([f" r={case[4]} beta={case[5]}" if (case[4], case[5]) != (1.0, -1.0) else "",
                              f" t_c={case[7]}" if case[7] > 0 else "",
                              f" observables={','.join(case[8])}" if case[8] else "",
-                             f" friction={case[9]}" if case[9] is not None else ""])
+                             f" friction={case[FRICTION]}" if case[FRICTION] is not None else ""])
             sample = (f", {1e3 * best['seconds_per_sample']:.3g} ms per sample"
                       if math.isfinite(best["seconds_per_sample"]) else "")
             print(f"# {case[0]} {case[1]}D N={case[2]} rho={case[3]}{extra}: "
@@ -263,7 +267,7 @@ def cost_comparison(done) -> str | None:
         rate = best.get("collisions_per_second_chunk_median", best["collisions_per_second"])
         return 1e9 / rate
     ed = [(c, b) for c, b in done if c[0] == "fast"]
-    ds = [(c, b) for c, b in done if c[0] == "dsmc" and c[9] is None]
+    ds = [(c, b) for c, b in done if c[0] == "dsmc" and c[FRICTION] is None]
     if not ed or not ds:
         return None
     c_ed, b_ed = ed[0]
