@@ -8,6 +8,7 @@ the collision functions are those of the law (:mod:`roughgas.core.collision`).
 """
 import math
 
+import numpy as np
 from numba import njit
 
 from roughgas.fast.kernels import (COLLISION_FUNCTIONS, INF, KIND_COLLISION, KIND_HORIZON,
@@ -532,6 +533,9 @@ def predict_all(now, rec, partner, img, cell, head, nxt, nside, w, L, ev, tpair,
                 ppair, cpair, kpair, tcross, ccross, tt, tw):
     N = partner.shape[0]
     for i in range(N):
-        predict(i, now, -1, 0, True, True, rec, partner, img, cell, head, nxt, nside,
-                w, L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
+        # i as the event loop's particle indices are (int32, read from the tree): one
+        # compiled predict and scan for both callers, not one per integer type (their type
+        # inference is most of a variant's compile time: 4 s per signature of scan in 2D)
+        predict(np.int32(i), now, -1, 0, True, True, rec, partner, img, cell, head, nxt,
+                nside, w, L, N, ev, tpair, ppair, cpair, kpair, tcross, ccross)
     tree_build(tt, tw, tpair, ppair, kpair, tcross)

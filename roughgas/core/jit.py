@@ -16,18 +16,26 @@ where that is set), the fingerprint covering the function's file and every proje
 imports (:mod:`.sources`, found automatically).  This takes a cache locator that answers only for
 the project's own files; numba's global configuration (``numba.config.CACHE_DIR``) is left alone
 for other code in the same process.
+
+Compilation is one process at a time per module (a variant is a module of its own), under a
+file lock in the cache folder: processes started together on a cold cache (an ensemble's
+workers, the test suite's) would otherwise each compile the same functions; the ones that wait
+load the machine code the first one saved.
 """
 from __future__ import annotations
 
+import fcntl
 import functools
 import importlib.util
 import os
 import sys
+import threading
 from pathlib import Path
 
 import numba
 from llvmlite import ir
 from numba.core import caching, cgutils, types
+from numba.core.dispatcher import Dispatcher
 from numba.extending import intrinsic
 
 from . import sources
@@ -115,8 +123,11 @@ def jit(fn=None, **options):
     """``numba.njit`` with the project's options (see the module docstring)."""
     opts = {**JIT_OPTIONS, **options}
     if fn is None:
-        return lambda f: numba.njit(**opts)(f)
-    return numba.njit(**opts)(fn)
+        return lambda f: jit(f, **options)
+    disp = numba.njit(**opts)(fn)
+    module = fn.__module__
+    _one_at_a_time(disp, module, lambda: _module_lock_path(module))
+    return disp
 
 
 def variant_source(template: Path, flags: dict, law: str, laws) -> str:
@@ -155,7 +166,85 @@ def load_variant(text: str, template_module: str, tag: str):
     mod = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = mod
     spec.loader.exec_module(mod)
+    _compile_one_at_a_time(mod, path.with_suffix(".compile.lock"))
     return mod
+
+
+class _CompileLock:
+    """An exclusive lock on a file, held by one thread of one process at a time and re-entrant
+    in that thread (a kernel's callees compile inside its own compilation).  The file is named
+    at the first use; None (no cache folder, or an unwritable one) locks within the process only."""
+
+    def __init__(self, path_fn):
+        self.path_fn = path_fn
+        self.lock = threading.RLock()
+        self.depth = 0
+        self.fd = None
+
+    def __enter__(self):
+        self.lock.acquire()
+        if self.depth == 0:
+            try:
+                path = self.path_fn()
+                fd = None if path is None else os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError:
+                fd = None
+            if fd is not None:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX)
+                except BaseException:   # Ctrl-C while waiting
+                    os.close(fd)
+                    self.lock.release()
+                    raise
+            self.fd = fd
+        self.depth += 1
+        return self
+
+    def __exit__(self, *exc):
+        self.depth -= 1
+        if self.depth == 0 and self.fd is not None:
+            os.close(self.fd)   # releases the flock
+            self.fd = None
+        self.lock.release()
+
+
+#: one lock per module (a variant is a module of its own)
+_LOCKS: dict[str, _CompileLock] = {}
+
+
+def _module_lock_path(module: str):
+    if module not in _modules():
+        return None
+    folder = cache_folder(module)
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder / f"{module}.compile.lock"
+
+
+def _one_at_a_time(disp, module: str, path_fn):
+    """Make ``disp`` compile under the lock of its module, across processes: a process that
+    needs machine code another one is compiling waits for it and then loads it from the disk
+    cache instead of compiling it too.  numba compiles a function at its first call with new
+    argument types through ``Dispatcher.compile``, and a callee through the same method while
+    its caller is typed; that method looks in the disk cache first.  Measured on 2026-12-22 in
+    a cold run of the test suite: processes started together (a pool of two, the two test
+    workers) compiled the same functions at the same time; of 990.8 CPU-seconds of compilation,
+    669.9 were each function compiled once."""
+    lock = _LOCKS.get(module)
+    if lock is None:
+        lock = _LOCKS[module] = _CompileLock(path_fn)
+    disp.compile = functools.partial(_locked_compile, lock, disp.compile)
+
+
+def _compile_one_at_a_time(mod, lock_path: Path):
+    """:func:`_one_at_a_time` for every compiled function defined in a variant module."""
+    for value in vars(mod).values():
+        if isinstance(value, Dispatcher) and value.py_func.__module__ == mod.__name__:
+            _one_at_a_time(value, mod.__name__, lambda: lock_path)
+
+
+def _locked_compile(lock, compile_, sig):
+    with lock:
+        return compile_(sig)
 
 
 @intrinsic

@@ -1,0 +1,41 @@
+"""Processes that start together on a cold cache compile each function once between them: the
+others wait for it and load the machine code from the disk cache (roughgas.core.jit)."""
+import json
+import os
+import subprocess
+import sys
+
+CHILD = r"""
+import json, sys
+from numba.core import event
+compiled = []
+class Count(event.Listener):
+    depth = 0
+    def on_start(self, e):
+        if Count.depth == 0:
+            compiled.append(e.data["dispatcher"].py_func.__module__)
+        Count.depth += 1
+    def on_end(self, e):
+        Count.depth -= 1
+event.register("numba:compile", Count())
+from roughgas import api, runner
+sc = api.load_scene(particles=200, tangential_restitution=-1.0, equilibration=1,
+                    stop={"collisions_per_particle": 1.0, "temperature": 1e-2, "time": 1e9})
+runner.run(sc, engine="dsmc")
+print(json.dumps(compiled))
+"""
+
+
+def test_two_processes_on_a_cold_cache_compile_each_variant_once(tmp_path):
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}   # nothing compiled yet
+    procs = [subprocess.Popen([sys.executable, "-c", CHILD], env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=600) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [o[1][-2000:] for o in outs]
+    compiled = [json.loads(o[0].strip().splitlines()[-1]) for o in outs]
+    variant = [[m for m in c if m.startswith("roughgas_variant_dsmc_20")] for c in compiled]
+    # the DSMC variant's loop and its helpers, compiled by exactly one of the two
+    assert sorted(len(v) > 0 for v in variant) == [False, True], compiled
+    project = [[m for m in c if m.startswith("roughgas")] for c in compiled]
+    # and every other function of the project too: nothing is compiled twice
+    assert not set(project[0]) & set(project[1]), compiled
