@@ -19,6 +19,7 @@ write their checkpoints, and rerunning the same tasks finishes them.
 from __future__ import annotations
 
 import ast
+import contextlib
 import itertools
 import json
 import math
@@ -41,7 +42,7 @@ from .errors import UsageError
 from .runner import (CHECKPOINT, CheckpointError, InelasticCollapse, Interrupted, Runner,
                      code_fingerprint, load_checkpoint)
 
-__all__ = ["parse_seeds", "run_task", "run_tasks", "remote_inputs", "ensemble_table", "run_ensemble",
+__all__ = ["parse_seeds", "run_task", "run_tasks", "shared_pool", "remote_inputs", "ensemble_table", "run_ensemble",
            "load_sweep", "run_sweep", "task_status", "StaleResult", "TasksInterrupted",
            "TasksCollapsed", "MAX_SEEDS"]
 
@@ -237,6 +238,53 @@ def _pool_task(task, force):
         return None
 
 
+class _SharedPool:
+    """The process pool of :func:`shared_pool`: started at the first job of tasks that needs
+    one, then reused; thrown away after a job that was interrupted or failed (its workers were
+    told to stop)."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        self.ex = None
+        self.stop = None
+
+    def get(self):
+        if self.ex is None:
+            import multiprocessing as mp
+            ctx = mp.get_context("spawn")
+            self.stop = ctx.Event()
+            self.ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
+                                          initializer=_worker_init, initargs=(self.stop,))
+        return self.ex, self.stop
+
+    def discard(self):
+        if self.ex is not None:
+            ex, self.ex, self.stop = self.ex, None, None
+            ex.shutdown(wait=True, cancel_futures=True)
+
+
+_SHARED: _SharedPool | None = None
+
+
+@contextlib.contextmanager
+def shared_pool(jobs: int | None = None):
+    """Within the block, every :func:`run_tasks` that would start its own pool of ``jobs``
+    processes uses one pool instead, started once and stopped at the end of the block (the same
+    results: every task is deterministic in its scene).  A report runs a dozen small jobs of
+    tasks, and each started its processes anew: about 2.6 s of CPU each to import the project
+    and load its compiled code (measured on 2026-12-22).  Nested blocks use the outermost pool."""
+    global _SHARED
+    if _SHARED is not None:
+        yield
+        return
+    _SHARED = _SharedPool(_jobs(jobs))
+    try:
+        yield
+    finally:
+        pool, _SHARED = _SHARED, None
+        pool.discard()
+
+
 def _label(out_dir, root) -> str:
     try:
         return str(Path(out_dir).relative_to(root)) if root else str(out_dir)
@@ -404,7 +452,10 @@ def _run_on_cluster(client, todo, force, tasks, show, total, reused, t0):
 def _run_in(executor, workers, todo, force, tasks, show, total, reused, t0):
     own = executor is None
     stop = None
-    if own:
+    shared = _SHARED if own and _SHARED is not None and _SHARED.workers >= workers else None
+    if shared is not None:
+        ex, stop = shared.get()
+    elif own:
         import multiprocessing as mp
         ctx = mp.get_context("spawn")
         stop = ctx.Event()
@@ -433,12 +484,16 @@ def _run_in(executor, workers, todo, force, tasks, show, total, reused, t0):
                 _progress_line(done, total, reused, t0, done - reused)
     except KeyboardInterrupt:
         _stop_all(ex, futures, stop, own)
+        if shared is not None:
+            shared.discard()
         raise _interrupted(tasks) from None
     except BaseException:
         _stop_all(ex, futures, stop, own, interrupt=False)
+        if shared is not None:
+            shared.discard()
         raise
     finally:
-        if own:
+        if own and shared is None:
             ex.shutdown(wait=True, cancel_futures=True)
 
 

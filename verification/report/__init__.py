@@ -24,7 +24,7 @@ import pandas as pd
 from ... import theory
 from ..._version import __version__
 from ...core.trajectory import write_atomic
-from ...ensemble import run_tasks
+from ...ensemble import run_tasks, shared_pool
 from . import checks, data, figures, friction, ladder, text
 from .document import Block, Document
 from .plan import (LADDER_LARGE, BETAS_2D, BETAS_3D, GAUSS_R, SCALES, SYSTEMS, WP_RATIO, WP_SIM, WP_TC, Plan, contact_g_plan,
@@ -107,7 +107,15 @@ def build_report(scale: str = "quick", out: str | Path = "report", log=print, jo
                  force: bool = False, progress: bool = False, executor=None) -> Path:
     """Run what the scale plans (reusing kept runs) and write the report into out.  ``executor``:
     a dask.distributed client (``roughgas report --scheduler``, :mod:`roughgas.cluster`) on whose
-    workers the simulation runs go, instead of ``jobs`` local processes."""
+    workers the simulation runs go, instead of ``jobs`` local processes (one pool for all the
+    report's jobs of tasks: :func:`roughgas.ensemble.shared_pool`)."""
+    if executor is None:
+        with shared_pool(jobs):
+            return _build_report(scale, out, log, jobs, force, progress, executor)
+    return _build_report(scale, out, log, jobs, force, progress, executor)
+
+
+def _build_report(scale, out, log, jobs, force, progress, executor) -> Path:
     plan = make_plan(scale, out)
     S, out = plan.S, Path(out)
     (out / "fig").mkdir(parents=True, exist_ok=True)
