@@ -39,3 +39,21 @@ def test_two_processes_on_a_cold_cache_compile_each_variant_once(tmp_path):
     project = [[m for m in c if m.startswith("roughgas")] for c in compiled]
     # and every other function of the project too: nothing is compiled twice
     assert not set(project[0]) & set(project[1]), compiled
+
+
+def test_a_file_system_without_locks_compiles_unlocked(tmp_path, monkeypatch):
+    import errno
+
+    from roughgas.core import jit
+
+    def no_locks(fd, op):
+        raise OSError(errno.ENOLCK, "No locks available")
+
+    monkeypatch.setattr(jit.fcntl, "flock", no_locks)
+    lock = jit._CompileLock(lambda: tmp_path / "x.compile.lock")
+    with lock:
+        with lock:                      # re-entrant, as a callee compiled inside its caller
+            assert lock.depth == 2 and lock.fd is None
+    assert lock.depth == 0
+    assert lock.lock.acquire(blocking=False)   # and released
+    lock.lock.release()

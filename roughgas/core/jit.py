@@ -192,6 +192,9 @@ class _CompileLock:
             if fd is not None:
                 try:
                     fcntl.flock(fd, fcntl.LOCK_EX)
+                except OSError:         # a file system without locks: compile unlocked
+                    os.close(fd)
+                    fd = None
                 except BaseException:   # Ctrl-C while waiting
                     os.close(fd)
                     self.lock.release()
