@@ -57,3 +57,24 @@ def test_a_file_system_without_locks_compiles_unlocked(tmp_path, monkeypatch):
     assert lock.depth == 0
     assert lock.lock.acquire(blocking=False)   # and released
     lock.lock.release()
+
+
+def test_the_module_lock_is_taken_inside_numbas_compiler_lock():
+    """Every thread takes numba's compiler lock, then a module's: two threads of one process (a
+    dask worker's) cannot each hold one of them and wait for the other."""
+    from numba.core.compiler_lock import global_compiler_lock
+
+    from roughgas.core import jit
+
+    seen = []
+
+    class Probe:
+        def __enter__(self):
+            seen.append(global_compiler_lock.is_locked())
+
+        def __exit__(self, *exc):
+            pass
+
+    assert not global_compiler_lock.is_locked()
+    assert jit._locked_compile(Probe(), lambda sig: sig, "sig") == "sig"
+    assert seen == [True]

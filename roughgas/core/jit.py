@@ -35,6 +35,7 @@ from pathlib import Path
 import numba
 from llvmlite import ir
 from numba.core import caching, cgutils, types
+from numba.core.compiler_lock import global_compiler_lock
 from numba.core.dispatcher import Dispatcher
 from numba.extending import intrinsic
 
@@ -246,7 +247,10 @@ def _compile_one_at_a_time(mod, lock_path: Path):
 
 
 def _locked_compile(lock, compile_, sig):
-    with lock:
+    # numba's compiler lock first, the one Dispatcher.compile takes (re-entrant): every thread
+    # then takes the two in the same order, so that two threads of a process (a dask worker's)
+    # cannot each hold one and wait for the other
+    with global_compiler_lock, lock:
         return compile_(sig)
 
 
