@@ -250,11 +250,7 @@ class _SharedPool:
 
     def get(self):
         if self.ex is None:
-            import multiprocessing as mp
-            ctx = mp.get_context("spawn")
-            self.stop = ctx.Event()
-            self.ex = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
-                                          initializer=_worker_init, initargs=(self.stop,))
+            self.ex, self.stop = _own_pool(self.workers)
         return self.ex, self.stop
 
     def discard(self):
@@ -264,6 +260,16 @@ class _SharedPool:
 
 
 _SHARED: _SharedPool | None = None
+
+
+def _own_pool(workers: int):
+    """A pool of spawned workers that answer Ctrl-C as :func:`run_tasks` expects, and the event
+    that tells them to start no further task."""
+    import multiprocessing as mp
+    ctx = mp.get_context("spawn")
+    stop = ctx.Event()
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                               initargs=(stop,)), stop
 
 
 @contextlib.contextmanager
@@ -456,11 +462,7 @@ def _run_in(executor, workers, todo, force, tasks, show, total, reused, t0):
     if shared is not None:
         ex, stop = shared.get()
     elif own:
-        import multiprocessing as mp
-        ctx = mp.get_context("spawn")
-        stop = ctx.Event()
-        ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
-                                 initargs=(stop,))
+        ex, stop = _own_pool(workers)
     else:
         ex = executor
     done = reused

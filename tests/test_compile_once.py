@@ -54,12 +54,12 @@ def test_a_file_system_without_locks_compiles_unlocked(tmp_path, monkeypatch):
     with lock:
         with lock:                      # re-entrant, as a callee compiled inside its caller
             assert lock.depth == 2 and lock.fd is None
+    from numba.core.compiler_lock import global_compiler_lock
     assert lock.depth == 0
-    assert lock.lock.acquire(blocking=False)   # and released
-    lock.lock.release()
+    assert not global_compiler_lock.is_locked()   # and released
 
 
-def test_the_module_lock_is_taken_inside_numbas_compiler_lock():
+def test_the_module_lock_is_taken_inside_numbas_compiler_lock(tmp_path, monkeypatch):
     """Every thread takes numba's compiler lock, then a module's: two threads of one process (a
     dask worker's) cannot each hold one of them and wait for the other."""
     from numba.core.compiler_lock import global_compiler_lock
@@ -67,14 +67,15 @@ def test_the_module_lock_is_taken_inside_numbas_compiler_lock():
     from roughgas.core import jit
 
     seen = []
+    flock = jit.fcntl.flock
 
-    class Probe:
-        def __enter__(self):
-            seen.append(global_compiler_lock.is_locked())
+    def probe(fd, op):
+        seen.append(global_compiler_lock.is_locked())
+        return flock(fd, op)
 
-        def __exit__(self, *exc):
-            pass
-
+    monkeypatch.setattr(jit.fcntl, "flock", probe)
     assert not global_compiler_lock.is_locked()
-    assert jit._locked_compile(Probe(), lambda sig: sig, "sig") == "sig"
+    lock = jit._CompileLock(lambda: tmp_path / "x.compile.lock")
+    assert jit._locked_compile(lock, lambda sig: sig, "sig") == "sig"
     assert seen == [True]
+    assert not global_compiler_lock.is_locked()

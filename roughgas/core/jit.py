@@ -29,7 +29,6 @@ import functools
 import importlib.util
 import os
 import sys
-import threading
 from pathlib import Path
 
 import numba
@@ -172,18 +171,20 @@ def load_variant(text: str, template_module: str, tag: str):
 
 
 class _CompileLock:
-    """An exclusive lock on a file, held by one thread of one process at a time and re-entrant
-    in that thread (a kernel's callees compile inside its own compilation).  The file is named
-    at the first use; None (no cache folder, or an unwritable one) locks within the process only."""
+    """numba's compiler lock (re-entrant; one thread of a process compiles at a time), then an
+    exclusive lock on a file, taken at the outermost entry of the thread that holds numba's:
+    every thread takes the two in this order, so that two threads of one process (a dask
+    worker's) cannot each hold one and wait for the other.  Re-entrant, as a kernel's callees
+    compile inside its own compilation.  The file is named at the first use; None (no cache
+    folder, or an unwritable one) or a file system without locks: numba's lock only."""
 
     def __init__(self, path_fn):
         self.path_fn = path_fn
-        self.lock = threading.RLock()
         self.depth = 0
         self.fd = None
 
     def __enter__(self):
-        self.lock.acquire()
+        global_compiler_lock.acquire()
         if self.depth == 0:
             try:
                 path = self.path_fn()
@@ -198,7 +199,7 @@ class _CompileLock:
                     fd = None
                 except BaseException:   # Ctrl-C while waiting
                     os.close(fd)
-                    self.lock.release()
+                    global_compiler_lock.release()
                     raise
             self.fd = fd
         self.depth += 1
@@ -209,7 +210,7 @@ class _CompileLock:
         if self.depth == 0 and self.fd is not None:
             os.close(self.fd)   # releases the flock
             self.fd = None
-        self.lock.release()
+        global_compiler_lock.release()
 
 
 #: one lock per module (a variant is a module of its own)
@@ -247,10 +248,7 @@ def _compile_one_at_a_time(mod, lock_path: Path):
 
 
 def _locked_compile(lock, compile_, sig):
-    # numba's compiler lock first, the one Dispatcher.compile takes (re-entrant): every thread
-    # then takes the two in the same order, so that two threads of a process (a dask worker's)
-    # cannot each hold one and wait for the other
-    with global_compiler_lock, lock:
+    with lock:
         return compile_(sig)
 
 
