@@ -13,7 +13,8 @@ class Count(event.Listener):
     depth = 0
     def on_start(self, e):
         if Count.depth == 0:
-            compiled.append(e.data["dispatcher"].py_func.__module__)
+            f = e.data["dispatcher"].py_func
+            compiled.append(f"{f.__module__}.{f.__qualname__}")
         Count.depth += 1
     def on_end(self, e):
         Count.depth -= 1
@@ -33,12 +34,14 @@ def test_two_processes_on_a_cold_cache_compile_each_variant_once(tmp_path):
     outs = [p.communicate(timeout=600) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], [o[1][-2000:] for o in outs]
     compiled = [json.loads(o[0].strip().splitlines()[-1]) for o in outs]
-    variant = [[m for m in c if m.startswith("roughgas_variant_dsmc_20")] for c in compiled]
-    # the DSMC variant's loop and its helpers, compiled by exactly one of the two
-    assert sorted(len(v) > 0 for v in variant) == [False, True], compiled
-    project = [[m for m in c if m.startswith("roughgas")] for c in compiled]
-    # and every other function of the project too: nothing is compiled twice
-    assert not set(project[0]) & set(project[1]), compiled
+    # the lock is per module but held per compilation: the two may share a module's functions
+    # out between them (one waits while the other compiles one), but none is compiled by both
+    run = [[f for f in c if f.startswith("roughgas_variant_dsmc_20") and f.endswith(".run")]
+           for c in compiled]
+    assert sorted(len(r) for r in run) == [0, 1], compiled   # the DSMC loop: by one of the two
+    project = [[f for f in c if f.startswith("roughgas")] for c in compiled]
+    assert all(len(set(p)) == len(p) for p in project), compiled
+    assert not set(project[0]) & set(project[1]), compiled  # no function of the project twice
 
 
 def test_a_file_system_without_locks_compiles_unlocked(tmp_path, monkeypatch):
